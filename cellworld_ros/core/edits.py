@@ -1,0 +1,258 @@
+"""Spawn and remove matter over a region (interfaces.md, "Region parameters").
+
+A cell is in a box or sphere when its centre is (bounds inclusive); a point is in the cell that
+contains it (a point on a face belongs to the cell on its upper side); duplicates count once.
+Cells or points outside the world are *clipped*; the limit on cells applies after clipping.
+Every function validates before it touches the grid: a rejected edit changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import EditError
+from .world import World
+
+REGION_KINDS = ("box", "sphere", "cells", "points")
+SPAWN_MODES = ("fill", "replace")
+#: Centres this close to a bound (in cells) count as on it: bounds are inclusive.
+BOUND_TOLERANCE = 1e-9
+#: Largest sphere (columns of its bounding box) whose clipped cells are counted.
+MAX_SPHERE_COLUMNS = 4_000_000
+
+
+@dataclass(frozen=True)
+class Region:
+    """One region of an edit. Build it with :func:`box`, :func:`sphere`, :func:`cells` or
+    :func:`points`, which validate their numbers."""
+
+    kind: str
+    values: np.ndarray
+
+
+@dataclass(frozen=True)
+class EditResult:
+    changed: int
+    skipped: int
+    clipped: int
+    #: The cells whose element changed (N x 3), for caches that must forget them.
+    changed_cells: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3), np.int64))
+
+    def summary(self) -> str:
+        """The head of a service reply (interfaces.md)."""
+        return f"changed={self.changed} skipped={self.skipped} clipped={self.clipped}"
+
+
+def _finite_array(name: str, values, length: int | None = None, multiple: int | None = None,
+                  integer: bool = False) -> np.ndarray:
+    try:
+        array = np.asarray(values, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        msg = f"{name} must be a list of numbers, got {values!r}"
+        raise EditError(msg) from None
+    if length is not None and array.size != length:
+        msg = f"{name} needs exactly {length} numbers, got {array.size}"
+        raise EditError(msg)
+    if multiple is not None and (array.size == 0 or array.size % multiple):
+        msg = f"{name} needs a non-empty flat list of x y z triples (a multiple of {multiple} " \
+              f"numbers), got {array.size}"
+        raise EditError(msg)
+    if not np.all(np.isfinite(array)):
+        msg = f"{name} holds a NaN or infinite number; all numbers must be finite"
+        raise EditError(msg)
+    if integer and not np.all(array == np.round(array)):
+        msg = f"{name} must hold whole numbers (cell indices)"
+        raise EditError(msg)
+    return array
+
+
+def box(minimum, maximum) -> Region:
+    """Axis-aligned box in metres: min xyz, max xyz."""
+    lo = _finite_array("box min", minimum, 3)
+    hi = _finite_array("box max", maximum, 3)
+    if np.any(lo > hi):
+        msg = f"box min {lo.tolist()} must not exceed box max {hi.tolist()} on any axis"
+        raise EditError(msg)
+    return Region("box", np.concatenate([lo, hi]))
+
+
+def sphere(centre, radius: float) -> Region:
+    """Ball in metres: centre xyz and radius."""
+    values = _finite_array("sphere", [*np.ravel(centre), radius], 4)
+    if values[3] < 0:
+        msg = f"sphere radius must be >= 0, got {values[3]}"
+        raise EditError(msg)
+    return Region("sphere", values)
+
+
+def cells(ijk) -> Region:
+    """Cells by index: a flat list of i j k triples."""
+    values = _finite_array("cells", ijk, multiple=3, integer=True)
+    if np.any(np.abs(values) > 2**40):
+        msg = "cells holds an index beyond +-2**40; indices are cells of the world"
+        raise EditError(msg)
+    return Region("cells", values.astype(np.int64).reshape(-1, 3))
+
+
+def points(xyz) -> Region:
+    """Points in metres: a flat list of x y z triples; each selects the cell containing it."""
+    return Region("points", _finite_array("points", xyz, multiple=3).reshape(-1, 3))
+
+
+def resolve(world: World, region: Region, max_cells: int | None = None) -> tuple[np.ndarray, int]:
+    """The distinct cells of the region inside the world (N x 3, int64) and the clipped count."""
+    shape = np.array(world.shape, dtype=np.int64)
+    origin = np.asarray(world.origin, dtype=np.float64)
+    size = world.voxel_size
+    if region.kind == "box":
+        inside, clipped = _resolve_box(region.values, origin, size, shape, max_cells)
+    elif region.kind == "sphere":
+        inside, clipped = _resolve_sphere(region.values, origin, size, shape, max_cells)
+    elif region.kind in ("cells", "points"):
+        if region.kind == "cells":
+            indices = region.values
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):
+                scaled = np.floor((region.values - origin) / size)
+            far = np.abs(scaled) > 2**40
+            scaled[far] = np.sign(scaled[far]) * 2**40  # far away: clipped all the same
+            indices = scaled.astype(np.int64)
+        ok = np.all((indices >= 0) & (indices < shape), axis=1)
+        inside = np.unique(indices[ok], axis=0)
+        clipped = int(np.unique(indices[~ok], axis=0).shape[0])
+        _check_limit(inside.shape[0], max_cells)
+    else:
+        msg = f"unknown region kind {region.kind!r}; allowed: {', '.join(REGION_KINDS)}"
+        raise EditError(msg)
+    if inside.shape[0] == 0:
+        where = "lies wholly outside the world" if clipped else "selects no cell"
+        msg = (f"{region.kind} {where} (world: {shape.tolist()} cells of {size} m from origin "
+               f"{origin.tolist()}, i.e. up to {(origin + shape * size).tolist()} m)")
+        raise EditError(msg)
+    return inside, clipped
+
+
+def _check_limit(count: int, max_cells: int | None) -> None:
+    if max_cells is not None and count > max_cells:
+        msg = f"region holds {count} cells inside the world; at most max_edit_cells={max_cells}"
+        raise EditError(msg)
+
+
+def _lattice_range(lo: np.ndarray, hi: np.ndarray, origin, size) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis, the first and last index whose centre lies in [lo, hi]."""
+    first = np.ceil((lo - origin) / size - 0.5 - BOUND_TOLERANCE)
+    last = np.floor((hi - origin) / size - 0.5 + BOUND_TOLERANCE)
+    return first, last
+
+
+def _resolve_box(values, origin, size, shape, max_cells):
+    first, last = _lattice_range(values[:3], values[3:], origin, size)
+    total = float(np.prod(np.maximum(last - first + 1, 0)))
+    lo = np.maximum(first, 0)
+    hi = np.minimum(last, shape - 1)
+    extent = np.maximum(hi - lo + 1, 0)
+    count = int(np.prod(extent))
+    _check_limit(count, max_cells)
+    clipped = int(total - count) if math.isfinite(total) else 2**63 - 1
+    if count == 0:
+        return np.zeros((0, 3), np.int64), clipped
+    axes = [np.arange(lo[a], hi[a] + 1, dtype=np.int64) for a in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid, clipped
+
+
+def _resolve_sphere(values, origin, size, shape, max_cells):
+    centre, radius = values[:3], values[3]
+    first, last = _lattice_range(centre - radius, centre + radius, origin, size)
+    columns = np.maximum(last[:2] - first[:2] + 1, 0)
+    if columns[0] * columns[1] > MAX_SPHERE_COLUMNS:
+        msg = (f"sphere radius {radius} m is too large to resolve (more than "
+               f"{MAX_SPHERE_COLUMNS} cell columns); use a box for regions this large")
+        raise EditError(msg)
+    if columns[0] * columns[1] == 0:
+        return np.zeros((0, 3), np.int64), 0
+    i = np.arange(first[0], last[0] + 1)
+    j = np.arange(first[1], last[1] + 1)
+    ii, jj = np.meshgrid(i, j, indexing="ij")
+    cx = origin[0] + (ii + 0.5) * size - centre[0]
+    cy = origin[1] + (jj + 0.5) * size - centre[1]
+    rest = radius * radius - cx * cx - cy * cy
+    half = np.sqrt(np.maximum(rest, 0))
+    kz_lo = np.where(rest >= 0, np.ceil((centre[2] - half - origin[2]) / size - 0.5 - BOUND_TOLERANCE), 0)
+    kz_hi = np.where(rest >= 0, np.floor((centre[2] + half - origin[2]) / size - 0.5 + BOUND_TOLERANCE), -1)
+    total = int(np.maximum(kz_hi - kz_lo + 1, 0).sum())
+    column_inside = (ii >= 0) & (ii < shape[0]) & (jj >= 0) & (jj < shape[1])
+    k_lo = np.maximum(kz_lo, 0)
+    k_hi = np.minimum(kz_hi, shape[2] - 1)
+    per_column = np.where(column_inside, np.maximum(k_hi - k_lo + 1, 0), 0)
+    count = int(per_column.sum())
+    _check_limit(count, max_cells)
+    clipped = total - count
+    if count == 0:
+        return np.zeros((0, 3), np.int64), clipped
+    sel = per_column > 0
+    ci, cj = ii[sel].astype(np.int64), jj[sel].astype(np.int64)
+    lo, n = k_lo[sel].astype(np.int64), per_column[sel].astype(np.int64)
+    reps = np.repeat(np.arange(ci.size), n)
+    offsets = np.arange(reps.size) - np.repeat(np.cumsum(n) - n, n)
+    inside = np.stack([ci[reps], cj[reps], lo[reps] + offsets], axis=1)
+    return inside, clipped
+
+
+def _apply(world: World, inside: np.ndarray, select, value_for, clipped: int) -> EditResult:
+    i, j, k = inside.T
+    before = world.grid[i, j, k]
+    chosen = select(before)
+    after = value_for(before[chosen])
+    changed_cells = inside[chosen]
+    world.grid[i[chosen], j[chosen], k[chosen]] = after
+    world.ledger.record_edit(before[chosen], after)
+    return EditResult(int(chosen.sum()), int(inside.shape[0] - chosen.sum()), clipped,
+                      changed_cells)
+
+
+def spawn(world: World, region: Region, element: int, mode: str = "fill",
+          max_cells: int | None = None, known_ids: frozenset[int] | None = None) -> EditResult:
+    """Put ``element`` into the region. ``fill`` fills vacuum only; ``replace`` overwrites."""
+    if element == 0:
+        msg = "spawn element must not be vacuum (removing matter is what remove is for)"
+        raise EditError(msg)
+    if known_ids is not None and element not in known_ids:
+        msg = f"unknown element id {element}; known ids: {sorted(known_ids)}"
+        raise EditError(msg)
+    if mode not in SPAWN_MODES:
+        msg = f"unknown mode {mode!r}; allowed: {', '.join(SPAWN_MODES)}"
+        raise EditError(msg)
+    inside, clipped = resolve(world, region, max_cells)
+    value = np.uint8(element)
+    if mode == "fill":
+        select = lambda before: before == 0  # noqa: E731
+    else:
+        select = lambda before: before != value  # noqa: E731
+    return _apply(world, inside, select, lambda b: np.full(b.shape, value, np.uint8), clipped)
+
+
+def remove(world: World, region: Region, element: int | None = None,
+           max_cells: int | None = None) -> EditResult:
+    """Take matter out of the region (only ``element``, when given)."""
+    if element == 0:
+        msg = "remove element must not be vacuum: name the element to remove, or none for all"
+        raise EditError(msg)
+    inside, clipped = resolve(world, region, max_cells)
+    if element is None:
+        select = lambda before: before != 0  # noqa: E731
+    else:
+        select = lambda before: before == np.uint8(element)  # noqa: E731
+    return _apply(world, inside, select, np.zeros_like, clipped)
+
+
+def clear(world: World) -> EditResult:
+    """Remove all matter."""
+    occupied = np.argwhere(world.grid != 0)
+    before = world.grid[world.grid != 0]
+    world.ledger.record_edit(before, np.zeros_like(before))
+    world.grid[...] = 0
+    return EditResult(int(before.size), int(world.grid.size - before.size), 0, occupied)

@@ -1,0 +1,1 @@
+"""Jitted kernels. Private: they trust their inputs; the public API in ``core`` validates."""

@@ -1,0 +1,72 @@
+"""The conservation ledger: every cell of every element accounted for.
+
+Per element id: ``initial + spawned - removed + produced - consumed == current``, where produced
+and consumed are the reactions' exact terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FIELDS = ("initial", "spawned", "removed", "produced", "consumed")
+
+
+@dataclass
+class Ledger:
+    initial: np.ndarray
+    spawned: np.ndarray
+    removed: np.ndarray
+    produced: np.ndarray
+    consumed: np.ndarray
+
+    @classmethod
+    def opened_on(cls, grid: np.ndarray, size: int) -> Ledger:
+        """A fresh ledger whose initial counts are those of ``grid``."""
+        zeros = np.zeros(size, dtype=np.int64)
+        return cls(count_elements(grid, size), zeros.copy(), zeros.copy(), zeros.copy(),
+                   zeros.copy())
+
+    def copy(self) -> Ledger:
+        return Ledger(*(getattr(self, f).copy() for f in FIELDS))
+
+    def expected(self) -> np.ndarray:
+        return self.initial + self.spawned - self.removed + self.produced - self.consumed
+
+    def record_reactions(self, fired: np.ndarray, consumes: np.ndarray,
+                         produces: np.ndarray) -> None:
+        """Book ``fired[r]`` firings of each reaction r, which turns the cells
+        ``consumes[r]`` (per id) into ``produces[r]``."""
+        if fired.any():
+            self.consumed += fired @ consumes[: fired.size]
+            self.produced += fired @ produces[: fired.size]
+
+    def record_edit(self, before: np.ndarray, after: np.ndarray) -> None:
+        """Book the cells an edit changed: ``before[i]`` became ``after[i]`` (vacuum ignored)."""
+        size = self.initial.size
+        self.removed += np.bincount(before[before != 0], minlength=size)[:size]
+        self.spawned += np.bincount(after[after != 0], minlength=size)[:size]
+
+    def balanced(self, grid: np.ndarray) -> bool:
+        """Whether the ledger matches the grid, element by element (vacuum excluded)."""
+        current = count_elements(grid, self.initial.size)
+        return bool(np.array_equal(current[1:], self.expected()[1:]))
+
+    def as_dict(self, names: dict[int, str], grid: np.ndarray | None = None) -> dict:
+        """Per element name: the five terms (and ``current`` when the grid is given)."""
+        current = count_elements(grid, self.initial.size) if grid is not None else None
+        out = {}
+        for element_id, name in sorted(names.items()):
+            if element_id == 0:
+                continue
+            row = {f: int(getattr(self, f)[element_id]) for f in FIELDS}
+            if current is not None:
+                row["current"] = int(current[element_id])
+            out[name] = row
+        return out
+
+
+def count_elements(grid: np.ndarray, size: int) -> np.ndarray:
+    """Cells per element id (int64, length ``size``)."""
+    return np.bincount(grid.ravel(), minlength=size)[:size].astype(np.int64)

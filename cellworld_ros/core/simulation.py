@@ -1,0 +1,111 @@
+"""A world, its element table and the kernel's caches: the object a user steps and edits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import edits
+from .elements import ElementTable
+from .errors import EditError
+from .kernels import margolus
+from .ledger import count_elements
+from .partition import next_offsets
+from .rng import DOMAIN_BLOCK, step_key
+from .world import World, state_hash
+
+
+class Simulation:
+    """Steps and edits one :class:`World` under one :class:`ElementTable`.
+
+    ``skip_settled`` turns on the settled-tile cache; it never changes the result (the rules'
+    determinism invariant), only the time a step takes. The cache is derived, not state: any
+    change to ``world.grid`` made outside these methods must be followed by :meth:`invalidate`.
+    """
+
+    def __init__(self, world: World, table: ElementTable, skip_settled: bool = True) -> None:
+        if int(world.grid.max(initial=0)) >= table.wall or not np.isin(
+                np.unique(world.grid), [e.id for e in table.elements]).all():
+            msg = "world holds element ids the table does not define"
+            raise EditError(msg)
+        self.world = world
+        self.table = table
+        self.skip_settled = skip_settled
+        tiles = tuple(-(-n // margolus.TILE) for n in world.shape)
+        self._stable = np.zeros(tiles, dtype=np.uint8)
+        self._dirty = np.zeros(tiles, dtype=np.uint8)
+        self._counts = np.zeros((margolus.GROUPS, max(len(table.reactions), 1)), dtype=np.int64)
+        self._known = frozenset(e.id for e in table.elements)
+
+    # -- stepping ----------------------------------------------------------------------------
+    def step(self, steps: int = 1) -> None:
+        """Advance ``steps`` steps."""
+        w, t = self.world, self.table
+        for _ in range(steps):
+            ox, oy, oz = w.offsets
+            self._counts[...] = 0
+            margolus.step_world(
+                w.grid, ox, oy, oz, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)), t.chains, t.action,
+                t.product_mover, t.product_target, t.reaction_index, t.inert_uniform, t.wall,
+                self._stable, self._dirty, self.skip_settled, self._counts)
+            if self.skip_settled:
+                margolus.settle_tiles(self._stable, self._dirty, 1 << (ox + 2 * oy + 4 * oz))
+            if t.reactions:
+                w.ledger.record_reactions(self._counts.sum(axis=0), t.reaction_consumes,
+                                           t.reaction_produces)
+            w.step += 1
+            w.offsets = next_offsets(w.seed, w.step, w.offsets)
+
+    def invalidate(self) -> None:
+        """Forget every settled tile (after the grid was changed from outside)."""
+        self._stable[...] = 0
+
+    def _forget(self, changed_cells: np.ndarray) -> None:
+        if changed_cells.shape[0] == 0:
+            return
+        lo = np.maximum(changed_cells.min(axis=0) - 1, 0) // margolus.TILE
+        hi = np.minimum(changed_cells.max(axis=0) + 1, np.array(self.world.shape) - 1) // margolus.TILE
+        self._stable[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = 0
+
+    # -- edits -------------------------------------------------------------------------------
+    def element_id(self, name: str) -> int:
+        try:
+            return self.table.id_of(name)
+        except KeyError as exc:
+            raise EditError(exc.args[0]) from None
+
+    def spawn(self, region: edits.Region, element: str, mode: str = "fill",
+              max_cells: int | None = None) -> edits.EditResult:
+        result = edits.spawn(self.world, region, self.element_id(element), mode, max_cells,
+                             self._known)
+        self._forget(result.changed_cells)
+        return result
+
+    def remove(self, region: edits.Region, element: str | None = None,
+               max_cells: int | None = None) -> edits.EditResult:
+        element_id = None if element is None else self.element_id(element)
+        result = edits.remove(self.world, region, element_id, max_cells)
+        self._forget(result.changed_cells)
+        return result
+
+    def clear(self) -> edits.EditResult:
+        result = edits.clear(self.world)
+        self.invalidate()
+        return result
+
+    def replace_world(self, world: World) -> None:
+        """Continue from another world of the same shape (a reset or a loaded snapshot)."""
+        if world.shape != self.world.shape:
+            msg = f"world of shape {world.shape} cannot replace one of shape {self.world.shape}"
+            raise EditError(msg)
+        self.world = world
+        self.invalidate()
+
+    # -- reading -----------------------------------------------------------------------------
+    def counts(self) -> np.ndarray:
+        return count_elements(self.world.grid, self.table.size)
+
+    def balanced(self) -> bool:
+        return self.world.ledger.balanced(self.world.grid)
+
+    def state_hash(self) -> str:
+        return state_hash(self.world)

@@ -1,0 +1,49 @@
+"""The world state: all there is (rules.md), and its digest."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ledger import Ledger
+
+
+@dataclass
+class World:
+    """A box of cells and everything its future depends on.
+
+    ``grid[i, j, k]`` is the element id of cell (i, j, k); the cell spans
+    ``origin + [i, i+1) x [j, j+1) x [k, k+1) * voxel_size`` metres, +z up. ``offsets`` is the
+    partition the next step uses; ``step`` counts the steps done.
+    """
+
+    grid: np.ndarray
+    voxel_size: float
+    origin: tuple[float, float, float]
+    seed: int
+    step: int
+    offsets: tuple[int, int, int]
+    ledger: Ledger
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(int(n) for n in self.grid.shape)
+
+    def copy(self) -> World:
+        return World(self.grid.copy(), self.voxel_size, self.origin, self.seed, self.step,
+                     self.offsets, self.ledger.copy())
+
+    def cell_centres(self, cells: np.ndarray) -> np.ndarray:
+        """Centres in metres of integer cells (N x 3)."""
+        return np.asarray(self.origin) + (np.asarray(cells, dtype=np.float64) + 0.5) * self.voxel_size
+
+
+def state_hash(world: World) -> str:
+    """Digest of grid, shape, step, seed and partition offsets (hex, 128 bits)."""
+    digest = hashlib.blake2b(digest_size=16)
+    header = np.array([*world.shape, world.step, world.seed, *world.offsets], dtype=np.int64)
+    digest.update(header.tobytes())
+    digest.update(np.ascontiguousarray(world.grid).data)
+    return digest.hexdigest()

@@ -1,0 +1,48 @@
+"""Shared fixtures. Each test run gets its own ROS domain (set by the test command); nothing here
+starts ROS."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cellworld_ros.core import (Ledger, Simulation, World, element_table_from_dict,
+                                load_element_table)
+
+ROOT = Path(__file__).resolve().parents[1]
+ELEMENTS = ROOT / "config" / "elements.yaml"
+
+
+@pytest.fixture(scope="session")
+def table():
+    return load_element_table(ELEMENTS)
+
+
+@pytest.fixture(scope="session")
+def oil_table():
+    """The default table plus a user element: oil, a liquid lighter than water."""
+    import yaml
+    document = yaml.safe_load(ELEMENTS.read_text())
+    document["elements"].append({"id": 6, "name": "oil", "state": "liquid", "density": 1.5,
+                                 "rules": ["gravity", "slide", "flow"], "color": [90, 70, 20]})
+    return element_table_from_dict(document, source="oil table")
+
+
+def make_world(grid: np.ndarray, table, seed: int = 1, voxel_size: float = 0.1) -> World:
+    grid = np.ascontiguousarray(grid, dtype=np.uint8)
+    return World(grid=grid, voxel_size=voxel_size, origin=(0.0, 0.0, 0.0), seed=seed, step=0,
+                 offsets=(0, 0, 0), ledger=Ledger.opened_on(grid, table.size))
+
+
+def make_sim(grid: np.ndarray, table, seed: int = 1, skip_settled: bool = True) -> Simulation:
+    return Simulation(make_world(grid, table, seed), table, skip_settled=skip_settled)
+
+
+def random_grid(shape, table, fill: float, seed: int, ids=None) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    ids = ids if ids is not None else [e.id for e in table.elements if e.id]
+    grid = rng.choice(ids, size=shape).astype(np.uint8)
+    grid[rng.random(shape) >= fill] = 0
+    return grid

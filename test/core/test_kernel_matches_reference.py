@@ -1,0 +1,56 @@
+"""The jitted kernel is bit-identical to the plain reference of rules.md, step by step."""
+
+import numpy as np
+import pytest
+
+from cellworld_ros.core import next_offsets
+from naive_ca import Reference, next_offsets as reference_offsets
+from conftest import make_sim, random_grid
+
+
+@pytest.mark.parametrize("shape, fill, seed", [
+    ((6, 6, 6), 0.5, 1),
+    ((5, 7, 9), 0.4, 2),   # odd sizes: partial blocks at every wall
+    ((2, 2, 2), 0.6, 3),
+    ((9, 4, 11), 0.7, 4),
+    ((8, 8, 8), 0.95, 5),  # crowded: displacement and reactions everywhere
+])
+def test_kernel_equals_reference_every_step(table, shape, fill, seed):
+    reference = Reference(table)
+    sim = make_sim(random_grid(shape, table, fill, seed), table, seed=seed)
+    grid = sim.world.grid.copy()
+    offsets, fired_total = (0, 0, 0), np.zeros(len(table.reactions), np.int64)
+    for step in range(60):
+        assert sim.world.offsets == offsets
+        grid, fired = reference.step(grid, seed, step, offsets)
+        fired_total += fired
+        sim.step()
+        assert np.array_equal(sim.world.grid, grid), f"differs from the reference at step {step}"
+        offsets = reference_offsets(seed, step + 1, offsets)
+    ledger = sim.world.ledger
+    # every firing consumes two reactants and makes two products
+    assert ledger.consumed.sum() == 2 * fired_total.sum() == ledger.produced.sum()
+    assert sim.balanced()
+
+
+def test_user_element_equals_reference(oil_table):
+    reference = Reference(oil_table)
+    sim = make_sim(random_grid((7, 6, 8), oil_table, 0.6, 9), oil_table, seed=9)
+    grid = sim.world.grid.copy()
+    for step in range(40):
+        grid, _ = reference.step(grid, 9, step, sim.world.offsets)
+        sim.step()
+        assert np.array_equal(sim.world.grid, grid)
+
+
+def test_partition_schedule():
+    seed, offsets, flips = 12, (0, 0, 0), np.zeros(2)
+    steps = 4000
+    for step in range(1, steps + 1):
+        new = next_offsets(seed, step, offsets)
+        assert new == reference_offsets(seed, step, offsets)
+        assert new[2] == step % 2, "z alternates every step"
+        flips += [new[0] != offsets[0], new[1] != offsets[1]]
+        offsets = new
+    # x and y each keep their offset with probability 1/8
+    assert np.all(np.abs(flips / steps - 7 / 8) < 0.02)
