@@ -31,7 +31,7 @@ def oil_table():
 
 
 def make_world(grid: np.ndarray, table, seed: int = 1, voxel_size: float = 0.1) -> World:
-    grid = np.ascontiguousarray(grid, dtype=np.uint8)
+    grid = np.array(grid, dtype=np.uint8, order="C")  # a copy: worlds never share a grid
     return World(grid=grid, voxel_size=voxel_size, origin=(0.0, 0.0, 0.0), seed=seed, step=0,
                  offsets=(0, 0, 0), ledger=Ledger.opened_on(grid, table.size))
 

@@ -116,7 +116,8 @@ def resolve(world: World, region: Region, max_cells: int | None = None) -> tuple
             indices = region.values
         else:
             with np.errstate(over="ignore", invalid="ignore"):
-                scaled = np.floor((region.values - origin) / size)
+                # a point on a face (up to rounding) belongs to the cell on its upper side
+                scaled = np.floor((region.values - origin) / size + BOUND_TOLERANCE)
             far = np.abs(scaled) > 2**40
             scaled[far] = np.sign(scaled[far]) * 2**40  # far away: clipped all the same
             indices = scaled.astype(np.int64)
