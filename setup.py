@@ -21,7 +21,6 @@ setup(
     maintainer_email="dev@cellworld.invalid",
     description="A conservative 3D falling-sand world served to robotic agents over ROS 2.",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "cellworld_node = cellworld_ros.ros.node:main",

@@ -1,0 +1,102 @@
+"""The world as a packed point buffer, ready to be a PointCloud2's data.
+
+Layout of one point (POINT_STEP bytes, little-endian): x, y, z (float32, metres, the voxel's
+centre), rgb (float32 whose bits are 0x00RRGGBB, as RViz and PCL expect), element (uint8), then
+padding to a 4-byte boundary.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from ..core.jit import jit_inline, jit_parallel
+
+POINT_STEP = 20
+#: (name, byte offset, numpy dtype) of each field.
+FIELDS = (("x", 0, np.float32), ("y", 4, np.float32), ("z", 8, np.float32),
+          ("rgb", 12, np.float32), ("element", 16, np.uint8))
+MODES = ("all", "surface")
+
+
+@jit_inline
+def _exposed(grid, i, j, k) -> bool:
+    """Whether the voxel has a face on vacuum or on the box's boundary."""
+    nx, ny, nz = grid.shape
+    if i == 0 or j == 0 or k == 0 or i == nx - 1 or j == ny - 1 or k == nz - 1:
+        return True
+    return (grid[i - 1, j, k] == 0 or grid[i + 1, j, k] == 0 or grid[i, j - 1, k] == 0
+            or grid[i, j + 1, k] == 0 or grid[i, j, k - 1] == 0 or grid[i, j, k + 1] == 0)
+
+
+@jit_parallel
+def _count_rows(grid, surface, counts) -> None:
+    nx, ny, nz = grid.shape
+    for i in prange(nx):
+        for j in range(ny):
+            n = 0
+            for k in range(nz):
+                if grid[i, j, k] != 0 and (not surface or _exposed(grid, i, j, k)):
+                    n += 1
+            counts[i * ny + j] = n
+
+
+@jit_parallel
+def _fill_rows(grid, surface, starts, origin, voxel, rgb_bits, out_f32, out_u8) -> None:
+    nx, ny, nz = grid.shape
+    words = POINT_STEP // 4
+    for i in prange(nx):
+        x = np.float32(origin[0] + (i + 0.5) * voxel)
+        for j in range(ny):
+            y = np.float32(origin[1] + (j + 0.5) * voxel)
+            p = starts[i * ny + j]
+            for k in range(nz):
+                e = grid[i, j, k]
+                if e != 0 and (not surface or _exposed(grid, i, j, k)):
+                    out_f32[p * words] = x
+                    out_f32[p * words + 1] = y
+                    out_f32[p * words + 2] = np.float32(origin[2] + (k + 0.5) * voxel)
+                    out_f32[p * words + 3] = rgb_bits[e]
+                    base = p * POINT_STEP + 16
+                    out_u8[base] = e
+                    out_u8[base + 1] = 0  # padding, zeroed so equal worlds give equal bytes
+                    out_u8[base + 2] = 0
+                    out_u8[base + 3] = 0
+                    p += 1
+
+
+def rgb_as_float(colors: np.ndarray) -> np.ndarray:
+    """Per element id, the float32 whose bits are 0x00RRGGBB."""
+    c = colors.astype(np.uint32)
+    return ((c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).view(np.float32)
+
+
+def point_buffer(grid: np.ndarray, origin, voxel_size: float, colors: np.ndarray,
+                 mode: str = "all") -> tuple[np.ndarray, int]:
+    """The packed points of every non-vacuum voxel (``mode='surface'``: every exposed one).
+
+    Returns the buffer (uint8, ``count * POINT_STEP`` bytes) and the point count.
+    """
+    if mode not in MODES:
+        msg = f"unknown points mode {mode!r}; allowed: {', '.join(MODES)}"
+        raise ValueError(msg)
+    surface = mode == "surface"
+    nx, ny, _ = grid.shape
+    counts = np.empty(nx * ny, dtype=np.int64)
+    _count_rows(grid, surface, counts)
+    starts = np.zeros_like(counts)
+    np.cumsum(counts[:-1], out=starts[1:])
+    total = int(counts.sum())
+    buffer = np.empty(total * POINT_STEP, dtype=np.uint8)
+    if total:
+        _fill_rows(grid, surface, starts, np.asarray(origin, np.float64), float(voxel_size),
+                   rgb_as_float(colors), buffer.view(np.float32), buffer)
+    return buffer, total
+
+
+def decode_points(buffer: bytes | np.ndarray) -> np.ndarray:
+    """The inverse: a structured array with fields x, y, z, rgb (uint32), element."""
+    dtype = np.dtype({"names": ["x", "y", "z", "rgb", "element"],
+                      "formats": [np.float32, np.float32, np.float32, np.uint32, np.uint8],
+                      "offsets": [0, 4, 8, 12, 16], "itemsize": POINT_STEP})
+    return np.frombuffer(bytes(buffer) if not isinstance(buffer, np.ndarray) else buffer, dtype)

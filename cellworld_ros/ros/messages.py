@@ -1,0 +1,131 @@
+"""Build the node's messages from core state. Plain functions: state in, message out."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import yaml
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Header, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..core import ElementTable, World, partition
+from ..render import cloud
+
+_POINT_FIELD_TYPES = {np.float32: PointField.FLOAT32, np.uint8: PointField.UINT8}
+
+
+def sim_time(step: int, step_period_s: float) -> Time:
+    """Simulation time of a step: ``step * step_period_s``."""
+    nanoseconds = int(round(step * step_period_s * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def clock(step: int, step_period_s: float) -> Clock:
+    return Clock(clock=sim_time(step, step_period_s))
+
+
+def point_cloud(world: World, table: ElementTable, frame_id: str, step_period_s: float,
+                mode: str = "all") -> PointCloud2:
+    """Every non-vacuum voxel (``surface``: every exposed one) as an unordered cloud."""
+    buffer, count = cloud.point_buffer(world.grid, world.origin, world.voxel_size, table.colors,
+                                       mode)
+    msg = PointCloud2()
+    msg.header = Header(stamp=sim_time(world.step, step_period_s), frame_id=frame_id)
+    msg.height, msg.width = 1, count
+    msg.fields = [PointField(name=name, offset=offset, datatype=_POINT_FIELD_TYPES[dtype], count=1)
+                  for name, offset, dtype in cloud.FIELDS]
+    msg.is_bigendian = False
+    msg.point_step = cloud.POINT_STEP
+    msg.row_step = cloud.POINT_STEP * count
+    msg.data = buffer.tobytes()
+    msg.is_dense = True
+    return msg
+
+
+# A sentinel that cannot occur as a voxel centre: marks where a marker's points go.
+_SENTINEL = 1.2345678901234567e300
+
+
+def element_markers(centres: dict[int, np.ndarray], table: ElementTable, frame_id: str,
+                    stamp: Time, voxel_size: float) -> bytes:
+    """A serialized MarkerArray: one CUBE_LIST per element (DELETE where it has no voxels).
+
+    rclpy builds a list of a million ``Point`` objects in about three seconds; instead the
+    array is serialized with one sentinel point per marker, and each sentinel is replaced by
+    the element's packed centres. A point is 24 bytes, so every later field keeps its CDR
+    alignment.
+    """
+    markers, payloads = [], []
+    for element in table.elements:
+        if element.id == 0:
+            continue
+        points = centres.get(element.id, np.zeros((0, 3)))
+        marker = Marker(header=Header(stamp=stamp, frame_id=frame_id), ns=element.name, id=0)
+        if points.shape[0] == 0:
+            marker.action = Marker.DELETE
+        else:
+            marker.type, marker.action = Marker.CUBE_LIST, Marker.ADD
+            marker.pose.orientation.w = 1.0
+            marker.scale.x = marker.scale.y = marker.scale.z = float(voxel_size)
+            r, g, b = (c / 255.0 for c in element.color)
+            marker.color = ColorRGBA(r=r, g=g, b=b, a=1.0)
+            tag = _SENTINEL * (1 + element.id * 1e-6)
+            marker.points = [Point(x=tag, y=tag, z=tag)]
+            payloads.append((struct.pack("<ddd", tag, tag, tag), points))
+        markers.append(marker)
+    data = serialize_message(MarkerArray(markers=markers))
+    return _splice_points(data, payloads)
+
+
+def _splice_points(data: bytes, payloads) -> bytes:
+    pieces, cursor = [], 0
+    for sentinel, points in payloads:
+        at = data.index(sentinel, cursor)
+        # the sequence length is the uint32 before the point, or before 4 bytes of padding
+        count_at = at - 4 if struct.unpack_from("<I", data, at - 4)[0] == 1 else at - 8
+        pieces += [data[cursor:count_at], struct.pack("<I", points.shape[0]),
+                   data[count_at + 4:at], np.ascontiguousarray(points, dtype="<f8").tobytes()]
+        cursor = at + len(sentinel)
+    pieces.append(data[cursor:])
+    return b"".join(pieces)
+
+
+def delete_all_markers(frame_id: str, stamp: Time) -> MarkerArray:
+    return MarkerArray(markers=[Marker(header=Header(stamp=stamp, frame_id=frame_id),
+                                       action=Marker.DELETEALL)])
+
+
+def world_info(world: World, table: ElementTable, frame_id: str, step_period_s: float,
+               scene_name: str, scene_text: str, extra: dict | None = None) -> String:
+    """The YAML document of ``~/world_info``: everything a bag needs to be replayed."""
+    document = {
+        "world_size": list(world.shape),
+        "voxel_size": world.voxel_size,
+        "origin": list(world.origin),
+        "frame_id": frame_id,
+        "seed": world.seed,
+        "step": world.step,
+        "step_period_s": step_period_s,
+        "scene": {"name": scene_name, "text": scene_text},
+        "elements": table.to_dict()["elements"],
+        "reactions": table.to_dict()["reactions"],
+        "partition": partition.describe(),
+        "points_fields": [name for name, _, _ in cloud.FIELDS],
+    }
+    document.update(extra or {})
+    return String(data=yaml.safe_dump(document, sort_keys=False))
+
+
+def diagnostics(stamp: Time, values: dict, balanced: bool, message: str) -> DiagnosticArray:
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK if balanced else DiagnosticStatus.ERROR,
+        name="cellworld: world", hardware_id="cellworld", message=message,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+    return DiagnosticArray(header=Header(stamp=stamp), status=[status])

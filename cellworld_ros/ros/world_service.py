@@ -1,0 +1,170 @@
+"""Everything the node does to its world, without ROS: load, step, edit, save, report.
+
+The node class only wires topics, services and timers to this object; each method takes plain
+values, returns plain values and raises ``RequestError`` or a core error for a refused request
+(the world is then unchanged). One lock serialises every access, so callbacks on any thread
+see a consistent world.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core import (CellworldError, ElementTable, ElementTableError, SceneError, Simulation,
+                    build_world, find_scene, load_element_table, load_scene, load_snapshot,
+                    save_snapshot)
+from ..core.edits import EditResult
+from . import requests
+from .parameters import ConfigError, NodeConfig
+from .paths import config_dir
+
+#: Steps over which the achieved step rate is averaged.
+RATE_WINDOW = 50
+
+
+@dataclass(frozen=True)
+class EditOutcome:
+    """What an applied change did, for the reply and for ``~/edits``."""
+
+    step: int
+    result: EditResult
+    state_hash: str
+
+
+class WorldService:
+    def __init__(self, config: NodeConfig) -> None:
+        self.config = config
+        try:
+            self.table: ElementTable = load_element_table(config.elements_file)
+            scene_path = find_scene(config.scene, config_dir() / "scenes")
+            self.scene = load_scene(scene_path)
+            self.sim = Simulation(self._initial_world(), self.table)
+        except (SceneError, ElementTableError) as exc:
+            raise ConfigError(str(exc)) from None
+        except CellworldError as exc:
+            msg = f"scene {config.scene!r}: {exc}"
+            raise ConfigError(msg) from None
+        self.lock = threading.Lock()
+        self.max_edit_cells = config.max_edit_cells  # may change at run time
+        self.version = 0  # bumped by every change of the grid
+        self.snapshot_info: dict = {}
+        self._step_times: deque[float] = deque(maxlen=RATE_WINDOW)
+        self._step_stamps: deque[float] = deque(maxlen=RATE_WINDOW)
+
+    def _initial_world(self):
+        c = self.config
+        return build_world(self.scene, self.table, size=c.world_size, voxel_size=c.voxel_size,
+                           origin=c.origin, seed=c.seed)
+
+    # -- stepping ----------------------------------------------------------------------------
+    def step(self, steps: int = 1) -> None:
+        with self.lock:
+            for _ in range(steps):
+                start = time.perf_counter()
+                self.sim.step()
+                end = time.perf_counter()
+                self._step_times.append(end - start)
+                self._step_stamps.append(end)
+            self.version += 1
+
+    def rates(self) -> tuple[float, float]:
+        """Achieved steps per second (over the last steps) and mean ms per step."""
+        with self.lock:
+            stamps, times = list(self._step_stamps), list(self._step_times)
+        if len(stamps) < 2 or time.perf_counter() - stamps[-1] > 2.0:
+            rate = 0.0
+        else:
+            rate = (len(stamps) - 1) / max(stamps[-1] - stamps[0], 1e-9)
+        return rate, 1e3 * float(np.mean(times)) if times else 0.0
+
+    # -- edits -------------------------------------------------------------------------------
+    def _outcome(self, result: EditResult) -> EditOutcome:
+        self.version += 1
+        return EditOutcome(self.sim.world.step, result, self.sim.state_hash())
+
+    def spawn(self, values: dict) -> EditOutcome:
+        if "element" not in values:
+            names = ", ".join(e.name for e in self.table.elements if e.id)
+            msg = f"spawn needs element (string): one of {names}"
+            raise requests.RequestError(msg)
+        region = requests.region(values)
+        with self.lock:
+            result = self.sim.spawn(region, values["element"], values.get("mode", "fill"),
+                                    self.max_edit_cells)
+            return self._outcome(result)
+
+    def remove(self, values: dict) -> EditOutcome:
+        region = requests.region(values)
+        with self.lock:
+            result = self.sim.remove(region, values.get("element"), self.max_edit_cells)
+            return self._outcome(result)
+
+    def clear(self) -> EditOutcome:
+        with self.lock:
+            return self._outcome(self.sim.clear())
+
+    def reset(self) -> EditOutcome:
+        world = self._initial_world()
+        with self.lock:
+            before = self.sim.world.grid
+            changed = int((before != world.grid).sum())
+            self.sim.replace_world(world)
+            self.snapshot_info = {}
+            return self._outcome(EditResult(changed, world.grid.size - changed, 0))
+
+    # -- snapshots ---------------------------------------------------------------------------
+    def _snapshot_path(self, name: str) -> Path:
+        return self.config.worlds_dir / requests.snapshot_file(name)
+
+    def save(self, name: str) -> str:
+        path = self._snapshot_path(name)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with self.lock:
+            return save_snapshot(path, self.sim.world, self.table, scene=self.scene.name)
+
+    def load(self, name: str) -> EditOutcome:
+        path = self._snapshot_path(name)
+        world, table, header = load_snapshot(path)
+        if not table.same_as(self.table):
+            msg = (f"snapshot {name!r} was saved with another element table "
+                   f"({', '.join(e.name for e in table.elements)}); this node runs "
+                   f"{', '.join(e.name for e in self.table.elements)}")
+            raise requests.RequestError(msg)
+        with self.lock:
+            if world.shape != self.sim.world.shape:
+                msg = (f"snapshot {name!r} is a world of {list(world.shape)} cells; this node's "
+                       f"world is {list(self.sim.world.shape)}")
+                raise requests.RequestError(msg)
+            before = self.sim.world.grid
+            changed = int((before != world.grid).sum())
+            self.sim.replace_world(world)
+            self.snapshot_info = {"snapshot": {"name": name, "state_hash": header["state_hash"],
+                                               "scene": header.get("scene", "")}}
+            return self._outcome(EditResult(changed, world.grid.size - changed, 0))
+
+    def list_snapshots(self) -> list[str]:
+        folder = self.config.worlds_dir
+        if not folder.is_dir():
+            return []
+        return sorted(p.name[: -len(requests.SNAPSHOT_SUFFIX)]
+                      for p in folder.glob(f"*{requests.SNAPSHOT_SUFFIX}")
+                      if not p.name.startswith("."))
+
+    # -- reports -----------------------------------------------------------------------------
+    def report(self) -> dict:
+        """Step, counts, ledger and hash: what ``/diagnostics`` says."""
+        with self.lock:
+            world = self.sim.world
+            counts = self.sim.counts()
+            ledger = world.ledger.as_dict(self.table.names, world.grid)
+            balanced = self.sim.balanced()
+            digest = self.sim.state_hash()
+            step = world.step
+        return {"step": step, "counts": counts, "ledger": ledger, "balanced": balanced,
+                "state_hash": digest}

@@ -1,0 +1,14 @@
+# Default parameters of the cellworld node (./dev run passes this file).
+cellworld:
+  ros__parameters:
+    scene: island
+    frame_id: world
+    step_rate_hz: 20.0
+    step_period_s: 0.05
+    start_paused: false
+    points_rate_hz: 5.0
+    points_mode: all
+    markers_rate_hz: 1.0
+    markers_max_voxels: 300000
+    max_edit_cells: 1000000
+    max_steps_per_call: 1000
