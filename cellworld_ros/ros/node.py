@@ -90,7 +90,7 @@ class CellworldNode(Node):
         self.get_logger().info(
             f"scene {self.world.scene.name!r}: {list(w.shape)} cells of {w.voxel_size} m, "
             f"seed {w.seed}; stepping at {self.config.step_rate_hz} Hz"
-            f"{' (paused)' if self.paused else ''}")
+            f"{' (paused)' if self.paused else ''}; data from {config_dir()}")
 
     # -- plumbing ----------------------------------------------------------------------------
     def _callback(self, fn):
@@ -291,8 +291,7 @@ class CellworldNode(Node):
             for _ in range(steps):
                 self.world.step(1)
                 self._publish_clock()
-            return self._accept(response, f"stepped {steps} to step "
-                                          f"{self.world.sim.world.step} "
+            return self._accept(response, f"stepped={steps} step={self.world.sim.world.step} "
                                           f"state_hash={self.world.sim.state_hash()}")
         return self._guarded(response, run)
 
