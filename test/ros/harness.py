@@ -154,8 +154,12 @@ class Client:
 
     def edit(self, service: str, **params):
         """Call a SetParametersAtomically service with ``params``; the SetParametersResult."""
-        request = SetParametersAtomically.Request(
-            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in params.items()])
+        def typed(v):  # rclpy refuses a list mixing ints and floats: make it all floats
+            if isinstance(v, list) and any(isinstance(x, float) for x in v):
+                return [float(x) for x in v]
+            return v
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(k, value=typed(v)).to_parameter_msg() for k, v in params.items()])
         return self.call(service, SetParametersAtomically, request).result
 
     def edit_raw(self, service: str, parameters: list[ParameterMsg]):
