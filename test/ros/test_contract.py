@@ -1,0 +1,47 @@
+"""The live node's graph, as another process sees it, is msg_conventions/contract.yaml."""
+
+import time
+
+import yaml
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+from harness import ROOT, NodeProcess
+
+CONTRACT = yaml.safe_load((ROOT / "msg_conventions" / "contract.yaml").read_text())
+RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
+DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
+              DurabilityPolicy.VOLATILE: "volatile"}
+
+
+def test_node_graph_matches_the_contract(client):
+    with NodeProcess({"scene": "sand_stream"}):
+        node = client.node
+        expected_topics = {(t["name"], t["type"]) for t in
+                           CONTRACT["publishes"] + CONTRACT["standard_publishes"]}
+        expected_services = {(s["name"], s["type"]) for s in
+                             CONTRACT["services"] + CONTRACT["standard_services"]}
+        deadline = time.time() + 15
+        while time.time() < deadline:
+            topics = {(n, t) for n, types in node.get_publisher_names_and_types_by_node(
+                "cellworld", "/") for t in types}
+            services = {(n, t) for n, types in node.get_service_names_and_types_by_node(
+                "cellworld", "/") for t in types}
+            if topics == expected_topics and services == expected_services:
+                break
+            time.sleep(0.2)
+        assert topics == expected_topics
+        assert services == expected_services
+        for topic in CONTRACT["publishes"]:
+            infos = [i for i in node.get_publishers_info_by_topic(topic["name"])
+                     if i.node_name == "cellworld"]
+            assert len(infos) == 1, topic["name"]
+            qos = infos[0].qos_profile
+            assert RELIABILITY[qos.reliability] == topic["reliability"], topic["name"]
+            assert DURABILITY[qos.durability] == topic["durability"], topic["name"]
+
+
+def test_every_contract_entry_is_documented():
+    pages = "".join(p.read_text() for p in (ROOT / "msg_conventions").glob("*.md"))
+    for entry in CONTRACT["publishes"] + CONTRACT["services"]:
+        short = entry["name"].replace("/cellworld/", "~/")
+        assert short in pages or entry["name"] in pages, f"{entry['name']} is not documented"
