@@ -13,6 +13,8 @@ from .partition import next_offsets
 from .rng import DOMAIN_BLOCK, step_key
 from .world import World, state_hash
 
+_MASKS = margolus.candidate_masks()
+
 
 class Simulation:
     """Steps and edits one :class:`World` under one :class:`ElementTable`.
@@ -35,6 +37,11 @@ class Simulation:
         self._dirty = np.zeros(tiles, dtype=np.uint8)
         self._counts = np.zeros((margolus.GROUPS, max(len(table.reactions), 1)), dtype=np.int64)
         self._known = frozenset(e.id for e in table.elements)
+        # the kernel reads the pair tables flat: [mover * size + target]
+        self._action = table.action.ravel()
+        self._product_mover = table.product_mover.ravel()
+        self._product_target = table.product_target.ravel()
+        self._reaction_index = table.reaction_index.ravel()
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
@@ -44,9 +51,10 @@ class Simulation:
             ox, oy, oz = w.offsets
             self._counts[...] = 0
             margolus.step_world(
-                w.grid, ox, oy, oz, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)), t.chains, t.action,
-                t.product_mover, t.product_target, t.reaction_index, t.inert_uniform, t.wall,
-                self._stable, self._dirty, self.skip_settled, self._counts)
+                w.grid, ox, oy, oz, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)), t.chains,
+                _MASKS, self._action, self._product_mover, self._product_target,
+                self._reaction_index, t.inert_uniform, t.wall, self._stable, self._dirty,
+                self.skip_settled, self._counts)
             if self.skip_settled:
                 margolus.settle_tiles(self._stable, self._dirty, 1 << (ox + 2 * oy + 4 * oz))
             if t.reactions:

@@ -36,100 +36,95 @@ _HALF_TILE = TILE // 2
 GROUPS = 64
 
 
-@jit_inline
-def _perm3(p: int, k: int) -> int:
-    """The k-th item of permutation p (0..5) of (0, 1, 2)."""
+def _perm3(p: int) -> tuple[int, int, int]:
+    """Permutation p (0..5) of (0, 1, 2): first p // 2, then the other two, swapped if p is odd."""
     first = p >> 1
-    if k == 0:
-        return first
-    s = p & 1
-    if k == 1:
-        return (first + 1 + s) % 3
-    return (first + 2 - s) % 3
+    rest = [(first + 1) % 3, (first + 2) % 3]
+    if p & 1:
+        rest.reverse()
+    return (first, *rest)
+
+
+def candidate_masks() -> np.ndarray:
+    """XOR masks of every rule's candidates, by permutation: ``[rule_row, perm, k]``.
+
+    Row 0: Slide under permutation p (down and across: 4|1, 4|2, 4|3); row 1: Flow (1, 2, 3);
+    row 2: Unbound under p = two_axis + 6 * one_axis: the opposite corner 7, then the two-axis
+    flips (3, 5, 6), then the one-axis flips (1, 2, 4), each tier in its permutation's order.
+    """
+    masks = np.zeros((3, 36, 7), dtype=np.uint8)
+    for p in range(6):
+        perm = _perm3(p)
+        masks[0, p, :3] = [5 + m for m in perm]
+        masks[1, p, :3] = [1 + m for m in perm]
+    for two in range(6):
+        for one in range(6):
+            masks[2, two + 6 * one] = [7, *[7 ^ (4 >> m) for m in _perm3(two)],
+                                       *[1 << m for m in _perm3(one)]]
+    masks.setflags(write=False)
+    return masks
+
 
 
 @jit_inline
-def _mask(rule: int, tier: int, p: int, k: int) -> int:
-    """XOR mask of the k-th candidate of a rule tier under permutation p."""
-    m = _perm3(p, k)
-    if rule == SLIDE:
-        return 5 + m  # down and across: 4|1, 4|2, 4|3
-    if rule == FLOW:
-        return 1 + m  # across on the same level: 1, 2, 3
-    if tier == 1:
-        return 7 ^ (4 >> m)  # two axes: 3, 5, 6
-    return 1 << m  # one axis: 1, 2, 4
-
-
-@jit_inline
-def _transact(cells, c, t, used, action, product_mover, product_target, reaction_index,
+def _transact(cells, c, t, used, action, product_mover, product_target, reaction_index, size,
               counts, g) -> int:
     """Try mover ``c`` on target ``t``; the new ``used`` mask, or -1 if nothing happened."""
     if used & (1 << t):
         return -1
     a = cells[c]
     b = cells[t]
-    act = action[a, b]
+    pair = np.int64(a) * size + b
+    act = action[pair]
     if act == NOTHING:
         return -1
-    if act == MOVE or act == SWAP:
+    if act == REACT:
+        cells[c] = product_mover[pair]
+        cells[t] = product_target[pair]
+        counts[g, reaction_index[pair]] += 1
+    else:  # MOVE or SWAP: the two cells trade places
         cells[t] = a
         cells[c] = b
-    else:
-        cells[c] = product_mover[a, b]
-        cells[t] = product_target[a, b]
-        counts[g, reaction_index[a, b]] += 1
     return used | (1 << c) | (1 << t)
 
 
 @jit_inline
-def _turn(cells, c, used, perm_code, chains, action, product_mover, product_target,
-          reaction_index, counts, g) -> int:
-    """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
-
-    ``perm_code`` (0..1295) holds four base-6 digits: the permutations of Slide, Flow and
-    Unbound's two-axis and one-axis tiers."""
+def _turn(cells, c, used, chains, masks, ps, pf, pu, action, product_mover, product_target,
+          reaction_index, size, counts, g) -> int:
+    """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened)."""
     a = cells[c]
-    for ri in range(chains.shape[1]):
+    nrules = chains.shape[1]
+    for ri in range(nrules):
         rule = chains[a, ri]
         if rule == 0:
             break
-        if rule == GRAVITY:
-            if c & 4:
+        if rule == GRAVITY or rule == SLIDE:
+            if not (c & 4):
+                continue  # the cells below lie outside this block
+            if rule == GRAVITY:
                 r = _transact(cells, c, c ^ 4, used, action, product_mover, product_target,
-                              reaction_index, counts, g)
+                              reaction_index, size, counts, g)
                 if r >= 0:
                     return r
-        elif rule == SLIDE or rule == FLOW:
-            if rule == SLIDE and not (c & 4):
                 continue
-            p = perm_code % 6 if rule == SLIDE else (perm_code // 6) % 6
-            for k in range(3):
-                r = _transact(cells, c, c ^ _mask(rule, 0, p, k), used, action, product_mover,
-                              product_target, reaction_index, counts, g)
-                if r >= 0:
-                    return r
-        else:  # UNBOUND: the opposite corner, then two axes, then one
-            r = _transact(cells, c, c ^ 7, used, action, product_mover, product_target,
-                          reaction_index, counts, g)
+        row, p, n = (0, ps, 3) if rule == SLIDE else ((1, pf, 3) if rule == FLOW else (2, pu, 7))
+        for k in range(n):
+            r = _transact(cells, c, c ^ masks[row, p, k], used, action, product_mover,
+                          product_target, reaction_index, size, counts, g)
             if r >= 0:
                 return r
-            for tier in range(1, 3):
-                p = (perm_code // (36 if tier == 1 else 216)) % 6
-                for k in range(3):
-                    r = _transact(cells, c, c ^ _mask(rule, tier, p, k), used, action,
-                                  product_mover, product_target, reaction_index, counts, g)
-                    if r >= 0:
-                        return r
     return used
 
 
 @jit_inline
-def _block(cells, rbits, chains, action, product_mover, product_target, reaction_index,
-           wall, counts, g) -> bool:
+def _block(cells, rbits, chains, masks, action, product_mover, product_target, reaction_index,
+           size, wall, counts, g) -> bool:
     """Process one gathered block in place; True if any cell changed."""
     r = np.int64(rbits >> np.uint64(1))  # 63 random bits, as a signed integer
     perm_code = (r >> 8) % 1296
+    ps = perm_code % 6
+    pf = (perm_code // 6) % 6
+    pu = perm_code // 36  # two-axis tier + 6 * one-axis tier
     used = 0
     for layer in range(1, -1, -1):
         shift = 0 if layer == 1 else 3
@@ -143,8 +138,8 @@ def _block(cells, rbits, chains, action, product_mover, product_target, reaction
             a = cells[c]
             if a == 0 or a == wall:
                 continue
-            used = _turn(cells, c, used, perm_code, chains, action, product_mover, product_target,
-                         reaction_index, counts, g)
+            used = _turn(cells, c, used, chains, masks, ps, pf, pu, action, product_mover,
+                         product_target, reaction_index, size, counts, g)
     return used != 0
 
 
@@ -156,74 +151,6 @@ def _tile_blocks(t, half, offset, nblocks):
     return lo, hi
 
 
-@jit_parallel
-def step_world(grid, ox, oy, oz, key, chains, action, product_mover, product_target,
-               reaction_index, inert_uniform, wall, stable, dirty, use_stable, counts) -> None:
-    """One step of the whole world under partition (ox, oy, oz), in place.
-
-    ``key`` is the step's block key (rng.step_key); ``counts[g, r]`` accumulates the reactions
-    fired by group g; ``dirty`` receives the tiles to invalidate (see module doc).
-    """
-    nx, ny, nz = grid.shape
-    ntx, nty, ntz = stable.shape
-    nbx, nby, nbz = (nx + ox + 1) // 2, (ny + oy + 1) // 2, (nz + oz + 1) // 2
-    pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
-    ncols = ntx * nty
-    for g in prange(GROUPS):
-        cells = np.empty(8, dtype=np.uint8)
-        for col in range(g, ncols, GROUPS):
-            tx = col // nty
-            ty = col % nty
-            bx0, bx1 = _tile_blocks(tx, _HALF_TILE, ox, nbx)
-            by0, by1 = _tile_blocks(ty, _HALF_TILE, oy, nby)
-            for tz in range(ntz):
-                if use_stable and (stable[tx, ty, tz] & pbit):
-                    continue
-                bz0, bz1 = _tile_blocks(tz, _HALF_TILE, oz, nbz)
-                for bx in range(bx0, bx1):
-                    x0 = 2 * bx - ox
-                    for by in range(by0, by1):
-                        y0 = 2 * by - oy
-                        for bz in range(bz0, bz1):
-                            z0 = 2 * bz - oz
-                            inside = (x0 >= 0 and y0 >= 0 and z0 >= 0 and x0 + 1 < nx
-                                      and y0 + 1 < ny and z0 + 1 < nz)
-                            if inside:
-                                first = grid[x0, y0, z0]
-                                same = True
-                                for lc in range(8):
-                                    v = grid[x0 + (lc & 1), y0 + ((lc >> 1) & 1), z0 + (lc >> 2)]
-                                    cells[lc] = v
-                                    same = same and v == first
-                                if same and inert_uniform[first]:
-                                    continue
-                            else:
-                                nonempty = False
-                                for lc in range(8):
-                                    x = x0 + (lc & 1)
-                                    y = y0 + ((lc >> 1) & 1)
-                                    z = z0 + (lc >> 2)
-                                    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                        v = grid[x, y, z]
-                                        nonempty = nonempty or v != 0
-                                    else:
-                                        v = wall
-                                    cells[lc] = v
-                                if not nonempty:
-                                    continue
-                            rbits = keyed_bits(key, bx, by, bz)
-                            if not _block(cells, rbits, chains, action, product_mover,
-                                          product_target, reaction_index, wall, counts, g):
-                                continue
-                            for lc in range(8):
-                                x = x0 + (lc & 1)
-                                y = y0 + ((lc >> 1) & 1)
-                                z = z0 + (lc >> 2)
-                                if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                    grid[x, y, z] = cells[lc]
-                            _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
-
-
 @jit_inline
 def _mark_dirty(dirty, x0, y0, z0, nx, ny, nz) -> None:
     """Flag every tile within one cell of the block at (x0, y0, z0)."""
@@ -231,6 +158,90 @@ def _mark_dirty(dirty, x0, y0, z0, nx, ny, nz) -> None:
         for ty in range(max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE + 1):
             for tz in range(max(z0 - 1, 0) // TILE, min(z0 + 2, nz - 1) // TILE + 1):
                 dirty[tx, ty, tz] = 1
+
+
+@jit_parallel
+def step_world(grid, ox, oy, oz, key, chains, masks, action, product_mover, product_target,
+               reaction_index, inert_uniform, wall, stable, dirty, use_stable, counts) -> None:
+    """One step of the whole world under partition (ox, oy, oz), in place.
+
+    ``key`` is the step's block key (rng.step_key); the pair tables are flat
+    (``[mover * size + target]``); ``counts[g, r]`` accumulates the reactions fired by group g;
+    ``dirty`` receives the tiles to invalidate (see module doc).
+    """
+    nx, ny, nz = grid.shape
+    flat = grid.reshape(-1)
+    sx, sy = ny * nz, nz
+    size = np.int64(chains.shape[0])
+    ntx, nty, ntz = stable.shape
+    nbx, nby, nbz = (nx + ox + 1) // 2, (ny + oy + 1) // 2, (nz + oz + 1) // 2
+    pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
+    ncols = ntx * nty
+    for g in prange(GROUPS):
+        cells = np.empty(8, dtype=np.uint8)
+        for col in range(g, ncols, GROUPS):  # a column of tiles, bottom to top
+            tx = col // nty
+            ty = col % nty
+            bx0, bx1 = _tile_blocks(tx, _HALF_TILE, ox, nbx)
+            by0, by1 = _tile_blocks(ty, _HALF_TILE, oy, nby)
+            for bx in range(bx0, bx1):
+                x0 = 2 * bx - ox
+                for by in range(by0, by1):
+                    y0 = 2 * by - oy
+                    inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
+                    for bz in range(nbz):
+                        z0 = 2 * bz - oz
+                        if use_stable and (stable[tx, ty, max(z0, 0) // TILE] & pbit):
+                            continue
+                        if inside_xy and z0 >= 0 and z0 + 1 < nz:
+                            b0 = x0 * sx + y0 * sy + z0
+                            b1 = b0 + sx
+                            b2 = b0 + sy
+                            b3 = b2 + sx
+                            c0, c4 = flat[b0], flat[b0 + 1]
+                            c1, c5 = flat[b1], flat[b1 + 1]
+                            c2, c6 = flat[b2], flat[b2 + 1]
+                            c3, c7 = flat[b3], flat[b3 + 1]
+                            if (c0 == c1 and c0 == c2 and c0 == c3 and c0 == c4
+                                    and c0 == c5 and c0 == c6 and c0 == c7
+                                    and inert_uniform[c0]):
+                                continue
+                            cells[0], cells[1], cells[2], cells[3] = c0, c1, c2, c3
+                            cells[4], cells[5], cells[6], cells[7] = c4, c5, c6, c7
+                            if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
+                                          action, product_mover, product_target,
+                                          reaction_index, size, wall, counts, g):
+                                continue
+                            flat[b0], flat[b0 + 1] = cells[0], cells[4]
+                            flat[b1], flat[b1 + 1] = cells[1], cells[5]
+                            flat[b2], flat[b2 + 1] = cells[2], cells[6]
+                            flat[b3], flat[b3 + 1] = cells[3], cells[7]
+                        else:
+                            nonempty = False
+                            for lc in range(8):
+                                x = x0 + (lc & 1)
+                                y = y0 + ((lc >> 1) & 1)
+                                z = z0 + (lc >> 2)
+                                if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
+                                    v = grid[x, y, z]
+                                    nonempty |= v != 0
+                                else:
+                                    v = wall
+                                cells[lc] = v
+                            if not nonempty:
+                                continue
+                            if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
+                                          action, product_mover, product_target,
+                                          reaction_index, size, wall, counts, g):
+                                continue
+                            for lc in range(8):
+                                x = x0 + (lc & 1)
+                                y = y0 + ((lc >> 1) & 1)
+                                z = z0 + (lc >> 2)
+                                if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
+                                    grid[x, y, z] = cells[lc]
+                        if use_stable:
+                            _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
 
 
 @jit
