@@ -25,11 +25,11 @@ if "NUMBA_CACHE_DIR" not in os.environ:
 import numba  # noqa: E402
 
 #: Decorator preset for serial helpers and kernels.
-jit = numba.njit(cache=True, nogil=True)
+jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 #: Decorator preset for the one parallel entry point of each kernel family.
-jit_parallel = numba.njit(cache=True, nogil=True, parallel=True)
+jit_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 #: Small helpers inlined into their callers.
-jit_inline = numba.njit(cache=True, nogil=True, inline="always")
+jit_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 
 
 def set_threads(count: int) -> None:

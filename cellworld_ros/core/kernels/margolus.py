@@ -184,64 +184,73 @@ def step_world(grid, ox, oy, oz, key, chains, masks, action, product_mover, prod
             ty = col % nty
             bx0, bx1 = _tile_blocks(tx, _HALF_TILE, ox, nbx)
             by0, by1 = _tile_blocks(ty, _HALF_TILE, oy, nby)
-            for bx in range(bx0, bx1):
-                x0 = 2 * bx - ox
-                for by in range(by0, by1):
-                    y0 = 2 * by - oy
-                    inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
-                    for bz in range(nbz):
-                        z0 = 2 * bz - oz
-                        if use_stable and (stable[tx, ty, max(z0, 0) // TILE] & pbit):
-                            continue
-                        if inside_xy and z0 >= 0 and z0 + 1 < nz:
-                            b0 = x0 * sx + y0 * sy + z0
-                            b1 = b0 + sx
-                            b2 = b0 + sy
-                            b3 = b2 + sx
-                            c0, c4 = flat[b0], flat[b0 + 1]
-                            c1, c5 = flat[b1], flat[b1 + 1]
-                            c2, c6 = flat[b2], flat[b2 + 1]
-                            c3, c7 = flat[b3], flat[b3 + 1]
-                            if (c0 == c1 and c0 == c2 and c0 == c3 and c0 == c4
-                                    and c0 == c5 and c0 == c6 and c0 == c7
-                                    and inert_uniform[c0]):
-                                continue
-                            cells[0], cells[1], cells[2], cells[3] = c0, c1, c2, c3
-                            cells[4], cells[5], cells[6], cells[7] = c4, c5, c6, c7
-                            if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
-                                          action, product_mover, product_target,
-                                          reaction_index, size, wall, counts, g):
-                                continue
-                            flat[b0], flat[b0 + 1] = cells[0], cells[4]
-                            flat[b1], flat[b1 + 1] = cells[1], cells[5]
-                            flat[b2], flat[b2 + 1] = cells[2], cells[6]
-                            flat[b3], flat[b3 + 1] = cells[3], cells[7]
-                        else:
-                            nonempty = False
-                            for lc in range(8):
-                                x = x0 + (lc & 1)
-                                y = y0 + ((lc >> 1) & 1)
-                                z = z0 + (lc >> 2)
-                                if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                    v = grid[x, y, z]
-                                    nonempty |= v != 0
-                                else:
-                                    v = wall
-                                cells[lc] = v
-                            if not nonempty:
-                                continue
-                            if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
-                                          action, product_mover, product_target,
-                                          reaction_index, size, wall, counts, g):
-                                continue
-                            for lc in range(8):
-                                x = x0 + (lc & 1)
-                                y = y0 + ((lc >> 1) & 1)
-                                z = z0 + (lc >> 2)
-                                if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                    grid[x, y, z] = cells[lc]
-                        if use_stable:
-                            _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
+            tz = 0
+            while tz < ntz:  # runs of tiles that may change; settled tiles are skipped whole
+                if use_stable and (stable[tx, ty, tz] & pbit):
+                    tz += 1
+                    continue
+                run_end = tz + 1
+                while run_end < ntz and not (use_stable and (stable[tx, ty, run_end] & pbit)):
+                    run_end += 1
+                bz0 = _tile_blocks(tz, _HALF_TILE, oz, nbz)[0]
+                bz1 = _tile_blocks(run_end - 1, _HALF_TILE, oz, nbz)[1]
+                tz = run_end
+                for bx in range(bx0, bx1):
+                    x0 = 2 * bx - ox
+                    for by in range(by0, by1):
+                        y0 = 2 * by - oy
+                        inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
+                        for bz in range(bz0, bz1):
+                            z0 = 2 * bz - oz
+                            if inside_xy and z0 >= 0 and z0 + 1 < nz:
+                                b0 = x0 * sx + y0 * sy + z0
+                                b1 = b0 + sx
+                                b2 = b0 + sy
+                                b3 = b2 + sx
+                                c0, c4 = flat[b0], flat[b0 + 1]
+                                c1, c5 = flat[b1], flat[b1 + 1]
+                                c2, c6 = flat[b2], flat[b2 + 1]
+                                c3, c7 = flat[b3], flat[b3 + 1]
+                                if (c0 == c1 and c0 == c2 and c0 == c3 and c0 == c4
+                                        and c0 == c5 and c0 == c6 and c0 == c7
+                                        and inert_uniform[c0]):
+                                    continue
+                                cells[0], cells[1], cells[2], cells[3] = c0, c1, c2, c3
+                                cells[4], cells[5], cells[6], cells[7] = c4, c5, c6, c7
+                                if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
+                                              action, product_mover, product_target,
+                                              reaction_index, size, wall, counts, g):
+                                    continue
+                                flat[b0], flat[b0 + 1] = cells[0], cells[4]
+                                flat[b1], flat[b1 + 1] = cells[1], cells[5]
+                                flat[b2], flat[b2 + 1] = cells[2], cells[6]
+                                flat[b3], flat[b3 + 1] = cells[3], cells[7]
+                            else:
+                                nonempty = False
+                                for lc in range(8):
+                                    x = x0 + (lc & 1)
+                                    y = y0 + ((lc >> 1) & 1)
+                                    z = z0 + (lc >> 2)
+                                    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
+                                        v = grid[x, y, z]
+                                        nonempty |= v != 0
+                                    else:
+                                        v = wall
+                                    cells[lc] = v
+                                if not nonempty:
+                                    continue
+                                if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
+                                              action, product_mover, product_target,
+                                              reaction_index, size, wall, counts, g):
+                                    continue
+                                for lc in range(8):
+                                    x = x0 + (lc & 1)
+                                    y = y0 + ((lc >> 1) & 1)
+                                    z = z0 + (lc >> 2)
+                                    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
+                                        grid[x, y, z] = cells[lc]
+                            if use_stable:
+                                _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
 
 
 @jit
