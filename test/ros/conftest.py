@@ -1,11 +1,6 @@
-import sys
-from pathlib import Path
-
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from harness import Client  # noqa: E402
+from cellworld_ros.tools.harness import Client
 
 
 @pytest.fixture

@@ -3,9 +3,10 @@
 import time
 
 import yaml
+from rclpy._rclpy_pybind11 import NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from harness import ROOT, NodeProcess
+from cellworld_ros.tools.harness import ROOT, NodeProcess
 
 CONTRACT = yaml.safe_load((ROOT / "msg_conventions" / "contract.yaml").read_text())
 RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
@@ -21,11 +22,15 @@ def test_node_graph_matches_the_contract(client):
         expected_services = {(s["name"], s["type"]) for s in
                              CONTRACT["services"] + CONTRACT["standard_services"]}
         deadline = time.time() + 15
+        topics = services = set()
         while time.time() < deadline:
-            topics = {(n, t) for n, types in node.get_publisher_names_and_types_by_node(
-                "cellworld", "/") for t in types}
-            services = {(n, t) for n, types in node.get_service_names_and_types_by_node(
-                "cellworld", "/") for t in types}
+            try:
+                topics = {(n, t) for n, types in node.get_publisher_names_and_types_by_node(
+                    "cellworld", "/") for t in types}
+                services = {(n, t) for n, types in node.get_service_names_and_types_by_node(
+                    "cellworld", "/") for t in types}
+            except NodeNameNonExistentError:  # not discovered yet
+                pass
             if topics == expected_topics and services == expected_services:
                 break
             time.sleep(0.2)

@@ -9,7 +9,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from cellworld_ros.render.cloud import decode_points
-from harness import NodeProcess, reason_counts, reason_value
+from cellworld_ros.tools.harness import NodeProcess, reason_counts, reason_value
 
 SAND = 2
 
@@ -119,7 +119,7 @@ def test_bad_snapshots_are_refused_and_change_nothing(node, client, tmp_path):
 
     from cellworld_ros.core import (Ledger, World, element_table_from_dict, load_element_table,
                                     save_snapshot)
-    from harness import ROOT
+    from cellworld_ros.tools.harness import ROOT
     client.edit("/cellworld/save_world", name="good")
     good = node.worlds / "good.npz"
     corrupt = node.worlds / "corrupt.npz"

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import String
 
-from harness import NODE, ROOT, NodeProcess
+from cellworld_ros.tools.harness import NODE, ROOT, NodeProcess
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

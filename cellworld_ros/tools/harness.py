@@ -1,4 +1,4 @@
-"""Test harness: the node in its own process, and a client node in the test process.
+"""The node in its own process, and a client node in this one: for tests and benchmarks.
 
 The client spins a persistent executor in a background thread (``call_async`` plus a wait, never
 ``spin_until_future_complete``, whose cost grows with every call).
@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]  # the checkout (tests and benchmarks run there)
 NODE = Path(sys.executable).parent / "cellworld_node"
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
