@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kernels.summary import count_ids
+
 FIELDS = ("initial", "spawned", "removed", "produced", "consumed")
 
 
@@ -69,4 +71,6 @@ class Ledger:
 
 def count_elements(grid: np.ndarray, size: int) -> np.ndarray:
     """Cells per element id (int64, length ``size``)."""
-    return np.bincount(grid.ravel(), minlength=size)[:size].astype(np.int64)
+    out = np.zeros(size, dtype=np.int64)
+    count_ids(np.ascontiguousarray(grid).reshape(-1), size, out)
+    return out

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kernels.summary import CHUNK_WORDS, chunk_digests
 from .ledger import Ledger
 
 
@@ -41,9 +42,19 @@ class World:
 
 
 def state_hash(world: World) -> str:
-    """Digest of grid, shape, step, seed and partition offsets (hex, 128 bits)."""
+    """Digest of grid, shape, step, seed and partition offsets (hex, 128 bits).
+
+    The grid goes through fast parallel chunk digests (fixed chunks: the same whatever the
+    thread count), which BLAKE2b then folds with the header and the tail bytes.
+    """
+    flat = np.ascontiguousarray(world.grid).reshape(-1)
+    whole = flat.size // 8 * 8
+    words = flat[:whole].view(np.uint64)
+    chunks = np.empty((max(1, -(-words.size // CHUNK_WORDS)), 2), dtype=np.uint64)
+    chunk_digests(words, chunks)
     digest = hashlib.blake2b(digest_size=16)
     header = np.array([*world.shape, world.step, world.seed, *world.offsets], dtype=np.int64)
     digest.update(header.tobytes())
-    digest.update(np.ascontiguousarray(world.grid).data)
+    digest.update(chunks.tobytes())
+    digest.update(flat[whole:].tobytes())
     return digest.hexdigest()

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections import deque
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -63,6 +64,8 @@ class CellworldNode(Node):
         self.pub_edits = self.create_publisher(ParameterEvent, "~/edits", EDITS_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", LATCHED)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pending_edits: deque = deque()
+        self._edits_ready = self.create_guard_condition(self._callback(self._publish_edits))
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._callback(self._spawn))
@@ -234,16 +237,24 @@ class CellworldNode(Node):
     # -- edits -------------------------------------------------------------------------------
     def _edit_reply(self, service: str, request_parameters, outcome: EditOutcome, response,
                     note: str = ""):
+        # ~/edits is published right after the reply has gone out (a guard condition), so a
+        # client's round trip does not wait for it; the order of edits is kept.
+        self._pending_edits.append((service, list(request_parameters), outcome, self._stamp()))
+        self._edits_ready.trigger()
         r = outcome.result
-        event = ParameterEvent(stamp=self._stamp(), node=service,
-                               new_parameters=list(request_parameters))
-        event.changed_parameters = [
-            _parameter("step", outcome.step), _parameter("changed", r.changed),
-            _parameter("skipped", r.skipped), _parameter("clipped", r.clipped),
-            _parameter("state_hash", outcome.state_hash)]
-        self.pub_edits.publish(event)
         return self._accept(response, f"{r.summary()} step={outcome.step} "
                                       f"state_hash={outcome.state_hash}{note}")
+
+    def _publish_edits(self) -> None:
+        while self._pending_edits:
+            service, request_parameters, outcome, stamp = self._pending_edits.popleft()
+            r = outcome.result
+            self.pub_edits.publish(ParameterEvent(
+                stamp=stamp, node=service, new_parameters=request_parameters,
+                changed_parameters=[
+                    _parameter("step", outcome.step), _parameter("changed", r.changed),
+                    _parameter("skipped", r.skipped), _parameter("clipped", r.clipped),
+                    _parameter("state_hash", outcome.state_hash)]))
 
     def _guarded(self, response, action):
         """Run a request; a refused one gets successful=false and its reason."""

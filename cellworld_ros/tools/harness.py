@@ -138,18 +138,17 @@ class Client:
     def call(self, name: str, srv_type, request=None, timeout: float = 30.0):
         client = self._clients.get(name)
         if client is None:
-            client = self.node.create_client(srv_type, name)
-            if not client.wait_for_service(timeout_sec=timeout):
-                msg = f"service {name} not available"
-                raise TimeoutError(msg)
-            self._clients[name] = client
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        # (again after a node restart: a request sent before discovery is lost)
+        if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout):
+            msg = f"service {name} not available"
+            raise TimeoutError(msg)
+        done = threading.Event()
         future = client.call_async(request if request is not None else srv_type.Request())
-        deadline = time.time() + timeout
-        while not future.done():
-            if time.time() > deadline:
-                msg = f"no reply from {name} in {timeout} s"
-                raise TimeoutError(msg)
-            time.sleep(0.001)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            msg = f"no reply from {name} in {timeout} s"
+            raise TimeoutError(msg)
         return future.result()
 
     def edit(self, service: str, **params):

@@ -1,0 +1,377 @@
+"""The benchmark command: ``./dev bench`` (console script ``cellworld_bench``).
+
+Times the core library on the fixed scenes of performance.md with 1 and 2 threads, the node's
+own figures (cloud, start-up, live step rate, memory, service round trips), writes
+``bench/results.json`` and the table in README.md. Progress goes to stderr; a full run takes a
+few minutes on the 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core import Simulation, build_world, load_element_table, load_scene, set_threads
+from ..core.jit import jit_parallel
+from . import bench_scenes
+
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "bench" / "results.json"
+README = ROOT / "README.md"
+TABLE_START, TABLE_END = "<!-- bench:start -->", "<!-- bench:end -->"
+RUNS = 3
+
+
+def progress(text: str) -> None:
+    print(f"[bench] {text}", file=sys.stderr, flush=True)
+
+
+def machine() -> dict:
+    model = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cores": os.cpu_count(), "cpu": model, "python": platform.python_version()}
+
+
+def record(bench: str, size, scene: str, threads, **figures) -> dict:
+    return {"bench": bench, "size": size, "scene": scene, "threads": threads, **figures,
+            "machine": machine(), "date": datetime.date.today().isoformat()}
+
+
+# -- the automaton --------------------------------------------------------------------------
+
+from numba import prange  # noqa: E402
+
+
+@jit_parallel
+def _copy_every_byte(src, dst) -> None:
+    a, b = src.reshape(-1), dst.reshape(-1)
+    for i in prange(a.size):
+        b[i] = a[i]
+
+
+def memory_floor_ms(grid: np.ndarray) -> float:
+    """One parallel read and write of every byte of the grid (median of several)."""
+    out = np.empty_like(grid)
+    _copy_every_byte(grid, out)
+    times = []
+    for _ in range(9):
+        start = time.perf_counter()
+        _copy_every_byte(grid, out)
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+    results = []
+    for _ in range(RUNS):
+        sim = make()
+        for _ in range(warm):
+            if each:
+                each(sim)
+            sim.step()
+        start = time.perf_counter()
+        for _ in range(steps):
+            if each:
+                each(sim)
+            sim.step()
+        results.append((time.perf_counter() - start) / steps)
+    return statistics.median(results)
+
+
+def step_rows(sizes, table) -> list[dict]:
+    rows = []
+    for size in sizes:
+        floor = memory_floor_ms(bench_scenes.storm_grid((size,) * 3, table))
+        for threads in (1, 2):
+            set_threads(threads)
+            progress(f"storm {size}^3, {threads} thread(s)")
+            s = time_steps(lambda: bench_scenes.storm(size, table))
+            cells = size ** 3
+            rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
+                               ms=round(1e3 * s, 3),
+                               cell_updates_per_s=round(cells / s),
+                               cell_updates_per_s_per_core=round(cells / s / threads),
+                               memory_floor_ms=round(floor, 3),
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+    set_threads(2)
+    return rows
+
+
+def settled_rows(size, table) -> list[dict]:
+    progress(f"building the rest scene at {size}^3 (settling the island's stone and sand)")
+    island = ROOT / "config" / "scenes" / "island.yaml"
+    settled = bench_scenes.rest(size, table, island, progress)
+    rows = []
+    variants = {
+        "rest": lambda sim: None,
+        "local_storm": lambda sim: bench_scenes.add_storm_regions(sim, 4, table),
+        "steam": lambda sim: bench_scenes.add_steam(sim, 0.01, table),
+    }
+    for scene, prepare in variants.items():
+        for threads in (1, 2):
+            set_threads(threads)
+            progress(f"{scene} {size}^3, {threads} thread(s)")
+
+            def make(prepare=prepare):
+                sim = Simulation(settled.world.copy(), table)
+                prepare(sim)
+                return sim
+            s = time_steps(make, each=bench_scenes.sand_stream)
+            rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
+                               ms=round(1e3 * s, 3),
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+    set_threads(2)
+    return rows
+
+
+def startup_rows() -> list[dict]:
+    """Start-up to the first step of the island (core library), cold and warm JIT cache."""
+    code = ("import time; t0 = time.perf_counter(); "
+            "from cellworld_ros.core import *; "
+            f"t = load_element_table({str(ROOT / 'config/elements.yaml')!r}); "
+            f"s = Simulation(build_world(load_scene({str(ROOT / 'config/scenes/island.yaml')!r}), t), t); "
+            "s.step(1); print(time.perf_counter() - t0)")
+    rows = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for scene in ("cold", "warm"):
+            progress(f"core start-up to the first step, {scene} JIT cache")
+            start = time.perf_counter()
+            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                 text=True, check=True)
+            wall = time.perf_counter() - start
+            rows.append(record("startup", 128, scene, 2, ms=round(1e3 * wall),
+                               in_process_ms=round(1e3 * float(out.stdout.split()[-1])),
+                               what="core library: process start to the first island step"))
+    return rows
+
+
+# -- the node -------------------------------------------------------------------------------
+
+def node_rows(quick: bool) -> list[dict]:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import PointCloud2
+    from std_srvs.srv import Trigger
+
+    from .harness import Client, NodeProcess
+    rows = []
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    with Client("cellworld_bench") as client:
+        # start to first ~/points, cold and warm
+        clouds = client.collect("/cellworld/points", PointCloud2)
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            for scene in ("cold", "warm"):
+                progress(f"node start to first ~/points, {scene} JIT cache")
+                seen = len(clouds)
+                start = time.perf_counter()
+                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300):
+                    client.wait_for(clouds, count=seen + 1, timeout=300)
+                    rows.append(record("startup", 128, scene, 2,
+                                       ms=round(1e3 * (time.perf_counter() - start)),
+                                       what="node: process start to the first ~/points"))
+
+        def diag_rate(diag, wait_s: float = 0.0) -> float:
+            """The step rate of the second diagnostics message from now (after ``wait_s``)."""
+            time.sleep(wait_s)
+            msgs = client.wait_for(diag, count=len(diag) + 2, timeout=30)
+            return float({kv.key: kv.value for kv in msgs[-1].status[0].values}["step_rate_hz"])
+
+        # live step rate against the library, with and without a 100 Hz client
+        progress("live node step rate, with and without a 100 Hz service client")
+        table = load_element_table(ROOT / "config" / "elements.yaml")
+        island = load_scene(ROOT / "config" / "scenes" / "island.yaml")
+        lib = Simulation(build_world(island, table), table)
+        lib.step(20)
+        start = time.perf_counter()
+        lib.step(200)
+        library_rate = 200 / (time.perf_counter() - start)
+        with NodeProcess({"scene": "island", "step_rate_hz": 5000.0, "points_rate_hz": 1.0}):
+            diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+            idle = diag_rate(diag, 3.0)
+            stop = threading.Event()
+
+            def load_100hz() -> None:
+                while not stop.is_set():
+                    client.call("/cellworld/list_worlds", Trigger)
+                    time.sleep(0.01)
+            caller = threading.Thread(target=load_100hz)
+            caller.start()
+            try:
+                loaded = diag_rate(diag, 3.0)
+            finally:
+                stop.set()
+                caller.join()
+        rows.append(record("step", 128, "island_node", 2, steps_per_s=round(idle, 1),
+                           library_steps_per_s=round(library_rate, 1),
+                           what="live node stepping the island as fast as it can"))
+        rows.append(record("service", 128, "island_100hz_load", 2, steps_per_s=round(loaded, 1),
+                           slowdown_percent=round(100 * (1 - loaded / idle), 1),
+                           what="step rate while a client calls a service at 100 Hz"))
+
+        # spawn round trips, paused and stepping
+        for scene, params in (("paused", {"start_paused": True}),
+                              ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
+            progress(f"spawn of a 1000-cell box, round trip, {scene}")
+            with NodeProcess({"scene": "island", **params}):
+                diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+                times = []
+                for i in range(60 if quick else 200):
+                    element = "sand" if i % 2 else "water"
+                    start = time.perf_counter()
+                    reply = client.edit("/cellworld/spawn", box=[5.0, 5.0, 5.0, 5.95, 5.95, 5.95],
+                                        element=element, mode="replace")
+                    times.append(time.perf_counter() - start)
+                    assert reply.successful, reply.reason
+                msg = client.wait_for(diag, where=lambda d: True, timeout=10)
+                ms_step = float({kv.key: kv.value for kv in msg.status[0].values}["ms_per_step"])
+            rows.append(record("service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
+                               ms_per_step=ms_step if scene == "stepping" else None,
+                               what="spawn of a 1000-cell box, round trip from another process"))
+
+        # memory of a 256^3 island, whole node, full cloud to a subscriber
+        progress("resident memory of a 256^3 island node with its full cloud")
+        clouds = client.collect("/cellworld/points", PointCloud2,
+                                qos=__import__("rclpy").qos.QoSProfile(depth=1), raw=True)
+        with NodeProcess({"scene": "island", "world_size": [256, 256, 256],
+                          "points_rate_hz": 2.0}) as node:
+            client.wait_for(clouds, timeout=120)
+            time.sleep(4)
+            status = Path(f"/proc/{node.proc.pid}/status").read_text()
+            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
+                   if line.startswith(("VmRSS", "VmHWM"))}
+        rows.append(record("memory", 256, "island", 2, mb=round(rss["VmHWM"] / 1024, 1),
+                           rss_now_mb=round(rss["VmRSS"] / 1024, 1),
+                           what="peak resident memory of the whole node, full cloud published"))
+    rows.append(cloud_row())
+    return rows
+
+
+def cloud_row() -> dict:
+    """A PointCloud2 of 1 M voxels built and published (a subscriber in another participant)."""
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import PointCloud2
+
+    from ..ros import messages
+    from ..ros.node import LATCHED
+    from ..ros.paths import config_dir
+    from .harness import Client
+    progress("PointCloud2 of 1M voxels, built and published")
+    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
+                          str(config_dir() / "fastdds_large_messages.xml"))
+    table = load_element_table(ROOT / "config" / "elements.yaml")
+    world = bench_scenes._world(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("cloud_bench", context=context)
+    publisher = node.create_publisher(PointCloud2, "/bench/points", LATCHED)
+    with Client("cloud_bench_sink") as sink:
+        received = sink.collect("/bench/points", PointCloud2, qos=QoSProfile(depth=1), raw=True)
+        time.sleep(1.0)
+        times = []
+        for _ in range(20):
+            start = time.perf_counter()
+            publisher.publish(messages.point_cloud(world, table, "world", 0.05))
+            times.append(time.perf_counter() - start)
+            time.sleep(0.1)
+        sink.wait_for(received, timeout=10)
+        delivered = len(received)
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return record("cloud", 128, "full", 2, ms=round(1e3 * statistics.median(times), 2),
+                  voxels=int(world.grid.size), delivered=f"{delivered}/20")
+
+
+# -- output ---------------------------------------------------------------------------------
+
+def table_markdown(rows: list[dict]) -> str:
+    m = rows[0]["machine"] if rows else machine()
+    lines = [f"Measured by `./dev bench` on {m['cores']} cores ({m['cpu']}), "
+             f"{rows[0]['date'] if rows else ''}; target from `performance.md` in brackets.", "",
+             "| bench | size | scene | threads | figure | more |", "|---|---|---|---|---|---|"]
+    targets = {("step", 128, "storm", 2): ">= 300 steps/s", ("step", 256, "storm", 2): ">= 40 steps/s",
+               ("step", 256, "rest", 2): ">= 1000 steps/s", ("cloud", 128, "full", 2): "<= 15 ms",
+               ("startup", 128, "warm", 2): "<= 3000 ms", ("startup", 128, "cold", 2): "<= 30000 ms",
+               ("memory", 256, "island", 2): "<= 700 MB", ("service", 128, "paused", 2): "<= 2 ms",
+               ("service", 128, "stepping", 2): "<= step + 2 ms",
+               ("service", 128, "island_100hz_load", 2): "<= 5 % slower"}
+    for r in rows:
+        for unit in ("steps_per_s", "ms", "mb"):
+            if r.get(unit) is not None:
+                figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
+                break
+        extra = []
+        for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
+                    "slowdown_percent", "voxels", "delivered", "ms_per_step", "what"):
+            if r.get(key) is not None:
+                value = f"{r[key] / 1e6:.0f} M" if key == "cell_updates_per_s_per_core" else r[key]
+                extra.append(f"{key}: {value}")
+        target = targets.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        figure += f" [{target}]" if target else ""
+        lines.append(f"| {r['bench']} | {r['size']} | {r['scene']} | {r['threads']} | {figure} | "
+                     f"{'; '.join(extra)} |")
+    return "\n".join(lines)
+
+
+def write_readme_table(rows: list[dict]) -> None:
+    text = README.read_text()
+    if TABLE_START not in text:
+        return
+    head, rest = text.split(TABLE_START, 1)
+    _, tail = rest.split(TABLE_END, 1)
+    README.write_text(f"{head}{TABLE_START}\n{table_markdown(rows)}\n{TABLE_END}{tail}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rclpy.utilities import remove_ros_args
+    parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node"], action="append",
+                        help="run only these groups (repeatable)")
+    parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
+    args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
+    groups = args.only or ["step", "settled", "startup", "node"]
+    table = load_element_table(ROOT / "config" / "elements.yaml")
+    rows: list[dict] = []
+    if "step" in groups:
+        rows += step_rows([64] if args.quick else [64, 128, 256], table)
+    if "settled" in groups:
+        rows += settled_rows(64 if args.quick else 256, table)
+    if "startup" in groups:
+        rows += startup_rows()
+    if "node" in groups:
+        rows += node_rows(args.quick)
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps(rows, indent=1) + "\n")
+    progress(f"wrote {args.output}")
+    if not args.no_readme and args.output == RESULTS:
+        write_readme_table(rows)
+    print(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
