@@ -76,6 +76,14 @@ class NodeProcess:
         self.stop()
 
 
+def _brief(msg) -> str:
+    """A short description of a message, for timeout errors."""
+    for field in ("node", "data", "header"):
+        if hasattr(msg, field):
+            return f"{type(msg).__name__}({field}={str(getattr(msg, field))[:40]})"
+    return type(msg).__name__
+
+
 def _ros_literal(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -131,7 +139,8 @@ class Client:
             if len(hits) >= count:
                 return hits[:count] if count > 1 else hits[0]
             time.sleep(0.02)
-        msg = f"got {len([m for m in received if where(m)])} of {count} messages in {timeout} s"
+        got = [m for m in received if where(m)]
+        msg = f"got {len(got)} of {count} messages in {timeout} s: {[_brief(m) for m in got][:20]}"
         raise TimeoutError(msg)
 
     # -- services ----------------------------------------------------------------------------

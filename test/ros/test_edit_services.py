@@ -9,6 +9,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from cellworld_ros.render.cloud import decode_points
+from cellworld_ros.ros.node import EDITS_QOS
 from cellworld_ros.tools.harness import NodeProcess, reason_counts, reason_value
 
 SAND = 2
@@ -42,7 +43,7 @@ def sand_heights(cloud):
 
 
 def test_spawn_in_mid_air_falls_then_remove_clear_reset(node, client):
-    edits = client.collect("/cellworld/edits", ParameterEvent)
+    edits = client.collect("/cellworld/edits", ParameterEvent, qos=EDITS_QOS)
     clouds = client.collect("/cellworld/points", PointCloud2)
     # empty_box: 64 x 64 x 32 cells of 0.1 m
     r = client.edit("/cellworld/spawn", box=[1.0, 1.0, 2.5, 1.5, 1.5, 2.9], element="sand")
