@@ -32,8 +32,13 @@ def clock(step: int, step_period_s: float) -> Clock:
 
 
 def point_cloud(world: World, table: ElementTable, frame_id: str, step_period_s: float,
-                mode: str = "all") -> PointCloud2:
-    """Every non-vacuum voxel (``surface``: every exposed one) as an unordered cloud."""
+                mode: str = "all") -> bytes:
+    """Every non-vacuum voxel (``surface``: every exposed one) as a serialized PointCloud2.
+
+    Serialized here, not by rclpy: assigning 20 MB to ``PointCloud2.data`` and converting it
+    costs about 30 ms. The message is serialized with a 4-byte placeholder for ``data``, which
+    is then replaced by the packed points (a uint8 sequence needs no alignment).
+    """
     buffer, count = cloud.point_buffer(world.grid, world.origin, world.voxel_size, table.colors,
                                        mode)
     msg = PointCloud2()
@@ -44,9 +49,15 @@ def point_cloud(world: World, table: ElementTable, frame_id: str, step_period_s:
     msg.is_bigendian = False
     msg.point_step = cloud.POINT_STEP
     msg.row_step = cloud.POINT_STEP * count
-    msg.data = buffer.tobytes()
+    msg.data = _DATA_PLACEHOLDER
     msg.is_dense = True
-    return msg
+    template = serialize_message(msg)
+    at = template.rindex(struct.pack("<I", len(_DATA_PLACEHOLDER)) + _DATA_PLACEHOLDER)
+    return b"".join([template[:at], struct.pack("<I", buffer.size), buffer,
+                     template[at + 4 + len(_DATA_PLACEHOLDER):]])
+
+
+_DATA_PLACEHOLDER = b"\xc3\x11\x7e\x5a"
 
 
 # A sentinel that cannot occur as a voxel centre: marks where a marker's points go.
