@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "cellworld_node = cellworld_ros.ros.node:main",
             "cellworld_bench = cellworld_ros.tools.bench:main",
+            "cellworld_picture = cellworld_ros.tools.picture:main",
         ],
     },
 )

@@ -21,6 +21,23 @@
         <transport_id>cellworld_udp</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <!-- announce often at start: a subscriber that missed the first few announcements
+               would otherwise wait for the next periodic one (seconds) -->
+          <initialAnnouncements>
+            <count>20</count>
+            <period><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+        </discovery_config>
+      </builtin>
     </rtps>
   </participant>
+  <!-- Reliable writers repair a lost sample at the next heartbeat: Fast DDS's default is every
+       3 s, which a late joiner of a latched topic would sometimes wait for. -->
+  <data_writer profile_name="cellworld_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

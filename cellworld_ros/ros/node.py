@@ -27,7 +27,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-from ..core import CellworldError, set_threads, threading_layer
+from ..core import CellworldError, Simulation, set_threads, threading_layer
 from ..render.voxels import centres_by_element
 from . import messages, parameters, requests
 from .parameters import ConfigError
@@ -45,6 +45,18 @@ FASTDDS_PROFILE = "fastdds_large_messages.xml"
 
 def _hz_period(rate_hz: float) -> float | None:
     return 1.0 / rate_hz if rate_hz > 0 else None
+
+
+def _refusing(method):
+    """A service method whose refused request (RequestError, a core error) gets
+    ``successful: false`` and the error's message as its reason."""
+    def wrapper(self, request, response):
+        try:
+            return method(self, request, response)
+        except (requests.RequestError, CellworldError) as exc:
+            return self._refuse(response, str(exc))
+    wrapper.__name__ = method.__name__
+    return wrapper
 
 
 class CellworldNode(Node):
@@ -105,25 +117,22 @@ class CellworldNode(Node):
                 if not self.context.ok():
                     return args[-1] if args else None
                 self.get_logger().error(f"{fn.__name__} failed: {exc!r}")
-                if args and hasattr(args[-1], "success") or args and hasattr(args[-1], "result"):
+                if args and (hasattr(args[-1], "success") or hasattr(args[-1], "result")):
                     return self._refuse(args[-1], f"internal error: {exc!r}")
                 return args[-1] if args else None
         wrapped.__name__ = fn.__name__
         return wrapped
 
     def _check_threading_layer(self) -> None:
-        self.world.sim.step(0)
-        layer = threading_layer() if self._warm_kernels() else "none"
-        if layer != "omp":
-            self.get_logger().warning(f"numba threading layer is {layer!r}, expected 'omp'")
-
-    def _warm_kernels(self) -> bool:
-        """Run every kernel once on a tiny copy (loads the JIT cache before the first step)."""
-        from ..core import Simulation
+        """Step a tiny copy of the world once (this loads the JIT cache before the first real
+        step), then check that numba runs on the thread-safe OpenMP layer."""
         probe = self.world.sim.world.copy()
         probe.grid = probe.grid[:4, :4, :4].copy()
         Simulation(probe, self.world.table).step(1)
-        return True
+        layer = threading_layer()
+        if layer != "omp":
+            self.get_logger().warning(f"numba threading layer is {layer!r}, expected 'omp': "
+                                      f"two parallel kernels at once may abort the process")
 
     def _restart_timers(self) -> None:
         for timer in self._rate_timers.values():
@@ -137,20 +146,19 @@ class CellworldNode(Node):
                 self._rate_timers[name] = self.create_timer(period, self._callback(fn))
 
     @staticmethod
-    def _refuse(response, reason: str):
+    def _answer(response, successful: bool, reason: str):
+        """Fill a SetParametersAtomically or a Trigger response."""
         if hasattr(response, "result"):
-            response.result = SetParametersResult(successful=False, reason=reason)
+            response.result = SetParametersResult(successful=successful, reason=reason)
         else:
-            response.success, response.message = False, reason
+            response.success, response.message = successful, reason
         return response
 
-    @staticmethod
-    def _accept(response, reason: str):
-        if hasattr(response, "result"):
-            response.result = SetParametersResult(successful=True, reason=reason)
-        else:
-            response.success, response.message = True, reason
-        return response
+    def _accept(self, response, reason: str):
+        return self._answer(response, True, reason)
+
+    def _refuse(self, response, reason: str):
+        return self._answer(response, False, reason)
 
     def _stamp(self):
         return messages.sim_time(self.world.sim.world.step, self.config.step_period_s)
@@ -256,22 +264,15 @@ class CellworldNode(Node):
                     _parameter("skipped", r.skipped), _parameter("clipped", r.clipped),
                     _parameter("state_hash", outcome.state_hash)]))
 
-    def _guarded(self, response, action):
-        """Run a request; a refused one gets successful=false and its reason."""
-        try:
-            return action()
-        except (requests.RequestError, CellworldError) as exc:
-            return self._refuse(response, str(exc))
-
+    @_refusing
     def _spawn(self, request, response):
-        return self._guarded(response, lambda: self._edit_reply(
-            "spawn", request.parameters,
-            self.world.spawn(requests.parse("spawn", request.parameters)), response))
+        values = requests.parse("spawn", request.parameters)
+        return self._edit_reply("spawn", request.parameters, self.world.spawn(values), response)
 
+    @_refusing
     def _remove(self, request, response):
-        return self._guarded(response, lambda: self._edit_reply(
-            "remove", request.parameters,
-            self.world.remove(requests.parse("remove", request.parameters)), response))
+        values = requests.parse("remove", request.parameters)
+        return self._edit_reply("remove", request.parameters, self.world.remove(values), response)
 
     def _clear(self, request, response):
         return self._edit_reply("clear", [], self.world.clear(), response)
@@ -288,45 +289,37 @@ class CellworldNode(Node):
         response.message = "paused" if self.paused else "stepping"
         return response
 
+    @_refusing
     def _step_simulation(self, request, response):
-        def run():
-            values = requests.parse("step_simulation", request.parameters)
-            steps = values.get("steps", 1)
-            limit = self.config.max_steps_per_call
-            if not self.paused:
-                raise requests.RequestError(
-                    "refused: the simulation is running; pause it first (~/set_paused true)")
-            if not 1 <= steps <= limit:
-                raise requests.RequestError(
-                    f"steps must be from 1 to max_steps_per_call={limit}, got {steps}")
-            for _ in range(steps):
-                self.world.step(1)
-                self._publish_clock()
-            return self._accept(response, f"stepped={steps} step={self.world.sim.world.step} "
-                                          f"state_hash={self.world.sim.state_hash()}")
-        return self._guarded(response, run)
-
-    def _save(self, request, response):
-        def run():
-            values = requests.parse("save_world", request.parameters)
-            if "name" not in values:
-                raise requests.RequestError("save_world needs name (string)")
-            digest = self.world.save(values["name"])
-            return self._accept(response, f"saved {values['name']!r} at step "
-                                          f"{self.world.sim.world.step} state_hash={digest}")
-        return self._guarded(response, run)
-
-    def _load(self, request, response):
-        def run():
-            values = requests.parse("load_world", request.parameters)
-            if "name" not in values:
-                raise requests.RequestError("load_world needs name (string)")
-            outcome = self.world.load(values["name"])
-            self._publish_world_info()
+        steps = requests.parse("step_simulation", request.parameters).get("steps", 1)
+        limit = self.config.max_steps_per_call
+        if not self.paused:
+            raise requests.RequestError(
+                "refused: the simulation is running; pause it first (~/set_paused true)")
+        if not 1 <= steps <= limit:
+            raise requests.RequestError(
+                f"steps must be from 1 to max_steps_per_call={limit}, got {steps}")
+        for _ in range(steps):
+            self.world.step(1)
             self._publish_clock()
-            return self._edit_reply("load_world", request.parameters, outcome, response,
-                                    f" loaded {values['name']!r}")
-        return self._guarded(response, run)
+        return self._accept(response, f"stepped={steps} step={self.world.sim.world.step} "
+                                      f"state_hash={self.world.sim.state_hash()}")
+
+    @_refusing
+    def _save(self, request, response):
+        name = requests.snapshot_name("save_world", request.parameters)
+        digest = self.world.save(name)
+        return self._accept(response, f"saved {name!r} at step {self.world.sim.world.step} "
+                                      f"state_hash={digest}")
+
+    @_refusing
+    def _load(self, request, response):
+        name = requests.snapshot_name("load_world", request.parameters)
+        outcome = self.world.load(name)
+        self._publish_world_info()
+        self._publish_clock()
+        return self._edit_reply("load_world", request.parameters, outcome, response,
+                                f" loaded {name!r}")
 
     def _list(self, request, response):
         names = self.world.list_snapshots()

@@ -99,6 +99,15 @@ def region(values: dict) -> edits.Region:
     return edits.cells(v) if kind == "cells" else edits.points(v)
 
 
+def snapshot_name(service: str, parameters: list[Parameter]) -> str:
+    """The ``name`` of a save or load request (required)."""
+    values = parse(service, parameters)
+    if "name" not in values:
+        msg = f"{service} needs name (string): the snapshot's name"
+        raise RequestError(msg)
+    return values["name"]
+
+
 def snapshot_file(name: str) -> str:
     """The file name of a snapshot; the name may not leave the worlds directory."""
     if not SNAPSHOT_NAME.match(name) or ".." in name:

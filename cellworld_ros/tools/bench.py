@@ -32,6 +32,9 @@ RESULTS = ROOT / "bench" / "results.json"
 README = ROOT / "README.md"
 TABLE_START, TABLE_END = "<!-- bench:start -->", "<!-- bench:end -->"
 RUNS = 3
+#: Steps before timing a settled scene: enough for every partition to occur (x and y keep
+#: their offset with probability 1/8, so (0, 1) and (1, 0) come only now and then).
+SETTLED_WARMUP = 160
 
 
 def progress(text: str) -> None:
@@ -135,7 +138,8 @@ def settled_rows(size, table) -> list[dict]:
                 sim = Simulation(settled.world.copy(), table)
                 prepare(sim)
                 return sim
-            s = time_steps(make, each=bench_scenes.sand_stream)
+            # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
+            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
@@ -268,40 +272,56 @@ def node_rows(quick: bool) -> list[dict]:
     return rows
 
 
+_SINK = """
+import sys, time
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import PointCloud2
+from cellworld_ros.tools.harness import Client
+with Client("cloud_bench_sink") as sink:
+    got = sink.collect("/bench/points", PointCloud2, qos=QoSProfile(depth=1), raw=True)
+    print("ready", flush=True)
+    sys.stdin.readline()
+    time.sleep(1.0)
+    print(len(got), flush=True)
+"""
+
+
 def cloud_row() -> dict:
-    """A PointCloud2 of 1 M voxels built and published (a subscriber in another participant)."""
+    """A PointCloud2 of 1 M voxels, built and published to a subscriber in another process."""
     import rclpy
-    from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
 
     from ..ros import messages
     from ..ros.node import LATCHED
     from ..ros.paths import config_dir
-    from .harness import Client
     progress("PointCloud2 of 1M voxels, built and published")
     os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                           str(config_dir() / "fastdds_large_messages.xml"))
     table = load_element_table(ROOT / "config" / "elements.yaml")
     world = bench_scenes._world(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table)
+    sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    assert sink.stdout.readline().strip() == "ready"
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("cloud_bench", context=context)
     publisher = node.create_publisher(PointCloud2, "/bench/points", LATCHED)
-    with Client("cloud_bench_sink") as sink:
-        received = sink.collect("/bench/points", PointCloud2, qos=QoSProfile(depth=1), raw=True)
-        time.sleep(1.0)
-        times = []
-        for _ in range(20):
-            start = time.perf_counter()
-            publisher.publish(messages.point_cloud(world, table, "world", 0.05))
-            times.append(time.perf_counter() - start)
-            time.sleep(0.1)
-        sink.wait_for(received, timeout=10)
-        delivered = len(received)
+    deadline = time.time() + 10
+    while publisher.get_subscription_count() == 0 and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    times = []
+    for _ in range(20):
+        start = time.perf_counter()
+        publisher.publish(messages.point_cloud(world, table, "world", 0.05))
+        times.append(time.perf_counter() - start)
+        time.sleep(0.2)
+    out, _ = sink.communicate("done\n", timeout=30)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
     return record("cloud", 128, "full", 2, ms=round(1e3 * statistics.median(times), 2),
-                  voxels=int(world.grid.size), delivered=f"{delivered}/20")
+                  voxels=int(world.grid.size), delivered=f"{out.split()[-1]}/20",
+                  what="built (packed and serialized) and published; subscriber in another process")
 
 
 # -- output ---------------------------------------------------------------------------------
@@ -356,14 +376,15 @@ def main(argv: list[str] | None = None) -> int:
     groups = args.only or ["step", "settled", "startup", "node"]
     table = load_element_table(ROOT / "config" / "elements.yaml")
     rows: list[dict] = []
-    if "step" in groups:
-        rows += step_rows([64] if args.quick else [64, 128, 256], table)
-    if "settled" in groups:
-        rows += settled_rows(64 if args.quick else 256, table)
-    if "startup" in groups:
-        rows += startup_rows()
-    if "node" in groups:
-        rows += node_rows(args.quick)
+    runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
+               "settled": lambda: settled_rows(64 if args.quick else 256, table),
+               "startup": startup_rows, "node": lambda: node_rows(args.quick)}
+    for group in ("step", "settled", "startup", "node"):
+        if group in groups:
+            rows += [{**row, "group": group} for row in runners[group]()]
+    if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
+        kept = [r for r in json.loads(args.output.read_text()) if r.get("group") not in groups]
+        rows = kept + rows
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(rows, indent=1) + "\n")
     progress(f"wrote {args.output}")

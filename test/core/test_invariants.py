@@ -105,17 +105,15 @@ def test_nothing_moves_more_than_one_cell_per_axis_per_step(table):
     for s, element in zip(sites, rng.choice([1, 2, 4, 5], size=40)):
         i, j, k = np.unravel_index(s, (10, 10, 10))
         grid[3 * i + 1, 3 * j + 1, 3 * k + 1] = element
-    sim = make_sim(grid, table, seed=3)
-    for _ in range(200):
-        before = sim.world.grid.copy()
-        sim.step()
-        for element in (1, 2, 4, 5):
-            assert not ((sim.world.grid == element) & ~_dilate(before == element)).any()
+    assert_local(make_sim(grid, table, seed=3))
     # and in a crowded world
-    grid = random_grid((20, 20, 20), table, 0.5, 4, ids=[1, 2, 4, 5])
-    sim = make_sim(grid, table, seed=4)
-    for _ in range(200):
+    assert_local(make_sim(random_grid((20, 20, 20), table, 0.5, 4, ids=[1, 2, 4, 5]), table,
+                          seed=4))
+
+
+def assert_local(sim, steps=200, elements=(1, 2, 4, 5)):
+    for _ in range(steps):
         before = sim.world.grid.copy()
         sim.step()
-        for element in (1, 2, 4, 5):
+        for element in elements:
             assert not ((sim.world.grid == element) & ~_dilate(before == element)).any()
