@@ -38,8 +38,9 @@ class EditResult:
     changed: int
     skipped: int
     clipped: int
-    #: The cells whose element changed (N x 3), for caches that must forget them.
-    changed_cells: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3), np.int64))
+    #: Lowest and highest cell (inclusive) of a box holding every changed cell, or None when
+    #: nothing changed: what caches must forget.
+    changed_bounds: tuple[np.ndarray, np.ndarray] | None = field(repr=False, default=None)
 
     def summary(self) -> str:
         """The head of a service reply (interfaces.md)."""
@@ -102,15 +103,33 @@ def points(xyz) -> Region:
     return Region("points", _finite_array("points", xyz, multiple=3).reshape(-1, 3))
 
 
-def resolve(world: World, region: Region, max_cells: int | None = None) -> tuple[np.ndarray, int]:
-    """The distinct cells of the region inside the world (N x 3, int64) and the clipped count."""
+@dataclass(frozen=True)
+class Selection:
+    """The cells of a region inside the world: a box of cells (``lo`` to ``hi`` inclusive) or
+    a list of distinct cells (N x 3), and how many were clipped."""
+
+    clipped: int
+    cells: np.ndarray | None = None
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+
+    @property
+    def count(self) -> int:
+        if self.cells is not None:
+            return int(self.cells.shape[0])
+        return int(np.prod(self.hi - self.lo + 1))
+
+
+def resolve(world: World, region: Region, max_cells: int | None = None) -> Selection:
+    """The region's cells inside the world; raises EditError if it selects none."""
     shape = np.array(world.shape, dtype=np.int64)
     origin = np.asarray(world.origin, dtype=np.float64)
     size = world.voxel_size
     if region.kind == "box":
-        inside, clipped = _resolve_box(region.values, origin, size, shape, max_cells)
+        selection = _resolve_box(region.values, origin, size, shape, max_cells)
     elif region.kind == "sphere":
         inside, clipped = _resolve_sphere(region.values, origin, size, shape, max_cells)
+        selection = Selection(clipped, cells=inside)
     elif region.kind in ("cells", "points"):
         if region.kind == "cells":
             indices = region.values
@@ -123,17 +142,17 @@ def resolve(world: World, region: Region, max_cells: int | None = None) -> tuple
             indices = scaled.astype(np.int64)
         ok = np.all((indices >= 0) & (indices < shape), axis=1)
         inside = np.unique(indices[ok], axis=0)
-        clipped = int(np.unique(indices[~ok], axis=0).shape[0])
+        selection = Selection(int(np.unique(indices[~ok], axis=0).shape[0]), cells=inside)
         _check_limit(inside.shape[0], max_cells)
     else:
         msg = f"unknown region kind {region.kind!r}; allowed: {', '.join(REGION_KINDS)}"
         raise EditError(msg)
-    if inside.shape[0] == 0:
-        where = "lies wholly outside the world" if clipped else "selects no cell"
+    if selection.count == 0:
+        where = "lies wholly outside the world" if selection.clipped else "selects no cell"
         msg = (f"{region.kind} {where} (world: {shape.tolist()} cells of {size} m from origin "
                f"{origin.tolist()}, i.e. up to {(origin + shape * size).tolist()} m)")
         raise EditError(msg)
-    return inside, clipped
+    return selection
 
 
 def _check_limit(count: int, max_cells: int | None) -> None:
@@ -159,10 +178,8 @@ def _resolve_box(values, origin, size, shape, max_cells):
     _check_limit(count, max_cells)
     clipped = int(total - count) if math.isfinite(total) else 2**63 - 1
     if count == 0:
-        return np.zeros((0, 3), np.int64), clipped
-    axes = [np.arange(lo[a], hi[a] + 1, dtype=np.int64) for a in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return grid, clipped
+        return Selection(clipped, cells=np.zeros((0, 3), np.int64))
+    return Selection(clipped, lo=lo.astype(np.int64), hi=hi.astype(np.int64))
 
 
 def _resolve_sphere(values, origin, size, shape, max_cells):
@@ -203,16 +220,28 @@ def _resolve_sphere(values, origin, size, shape, max_cells):
     return inside, clipped
 
 
-def _apply(world: World, inside: np.ndarray, select, value_for, clipped: int) -> EditResult:
-    i, j, k = inside.T
-    before = world.grid[i, j, k]
-    chosen = select(before)
-    after = value_for(before[chosen])
-    changed_cells = inside[chosen]
-    world.grid[i[chosen], j[chosen], k[chosen]] = after
-    world.ledger.record_edit(before[chosen], after)
-    return EditResult(int(chosen.sum()), int(inside.shape[0] - chosen.sum()), clipped,
-                      changed_cells)
+def _apply(world: World, selection: Selection, select, value_for) -> EditResult:
+    """Set the selected cells for which ``select(before)`` holds to ``value_for(before)``."""
+    if selection.cells is not None:
+        i, j, k = selection.cells.T
+        before = world.grid[i, j, k]
+        chosen = select(before)
+        after = value_for(before[chosen])
+        world.grid[i[chosen], j[chosen], k[chosen]] = after
+        changed = selection.cells[chosen]
+        bounds = (changed.min(axis=0), changed.max(axis=0)) if changed.shape[0] else None
+        before = before[chosen]
+    else:  # a box: work on the grid's view, no index lists
+        lo, hi = selection.lo, selection.hi
+        view = world.grid[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1]
+        chosen = select(view)
+        before = view[chosen]
+        after = value_for(before)
+        view[chosen] = after
+        bounds = (lo, hi) if before.size else None
+    world.ledger.record_edit(before, after)
+    changed_count = int(before.size)
+    return EditResult(changed_count, selection.count - changed_count, selection.clipped, bounds)
 
 
 def spawn(world: World, region: Region, element: int, mode: str = "fill",
@@ -227,13 +256,13 @@ def spawn(world: World, region: Region, element: int, mode: str = "fill",
     if mode not in SPAWN_MODES:
         msg = f"unknown mode {mode!r}; allowed: {', '.join(SPAWN_MODES)}"
         raise EditError(msg)
-    inside, clipped = resolve(world, region, max_cells)
+    selection = resolve(world, region, max_cells)
     value = np.uint8(element)
     if mode == "fill":
         select = lambda before: before == 0  # noqa: E731
     else:
         select = lambda before: before != value  # noqa: E731
-    return _apply(world, inside, select, lambda b: np.full(b.shape, value, np.uint8), clipped)
+    return _apply(world, selection, select, lambda b: np.full(b.shape, value, np.uint8))
 
 
 def remove(world: World, region: Region, element: int | None = None,
@@ -242,18 +271,18 @@ def remove(world: World, region: Region, element: int | None = None,
     if element == 0:
         msg = "remove element must not be vacuum: name the element to remove, or none for all"
         raise EditError(msg)
-    inside, clipped = resolve(world, region, max_cells)
+    selection = resolve(world, region, max_cells)
     if element is None:
         select = lambda before: before != 0  # noqa: E731
     else:
         select = lambda before: before == np.uint8(element)  # noqa: E731
-    return _apply(world, inside, select, np.zeros_like, clipped)
+    return _apply(world, selection, select, np.zeros_like)
 
 
 def clear(world: World) -> EditResult:
     """Remove all matter."""
-    occupied = np.argwhere(world.grid != 0)
     before = world.grid[world.grid != 0]
     world.ledger.record_edit(before, np.zeros_like(before))
     world.grid[...] = 0
-    return EditResult(int(before.size), int(world.grid.size - before.size), 0, occupied)
+    bounds = (np.zeros(3, np.int64), np.array(world.shape) - 1) if before.size else None
+    return EditResult(int(before.size), int(world.grid.size - before.size), 0, bounds)

@@ -67,11 +67,12 @@ class Simulation:
         """Forget every settled tile (after the grid was changed from outside)."""
         self._stable[...] = 0
 
-    def _forget(self, changed_cells: np.ndarray) -> None:
-        if changed_cells.shape[0] == 0:
+    def _forget(self, bounds) -> None:
+        """Forget the settled tiles within one cell of the box ``bounds`` (lo, hi inclusive)."""
+        if bounds is None:
             return
-        lo = np.maximum(changed_cells.min(axis=0) - 1, 0) // margolus.TILE
-        hi = np.minimum(changed_cells.max(axis=0) + 1, np.array(self.world.shape) - 1) // margolus.TILE
+        lo = np.maximum(bounds[0] - 1, 0) // margolus.TILE
+        hi = np.minimum(bounds[1] + 1, np.array(self.world.shape) - 1) // margolus.TILE
         self._stable[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = 0
 
     # -- edits -------------------------------------------------------------------------------
@@ -85,14 +86,14 @@ class Simulation:
               max_cells: int | None = None) -> edits.EditResult:
         result = edits.spawn(self.world, region, self.element_id(element), mode, max_cells,
                              self._known)
-        self._forget(result.changed_cells)
+        self._forget(result.changed_bounds)
         return result
 
     def remove(self, region: edits.Region, element: str | None = None,
                max_cells: int | None = None) -> edits.EditResult:
         element_id = None if element is None else self.element_id(element)
         result = edits.remove(self.world, region, element_id, max_cells)
-        self._forget(result.changed_cells)
+        self._forget(result.changed_bounds)
         return result
 
     def clear(self) -> edits.EditResult:

@@ -11,9 +11,9 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections import deque
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import (Parameter, ParameterEvent, ParameterType, ParameterValue,
                                 SetParametersResult)
@@ -76,8 +76,6 @@ class CellworldNode(Node):
         self.pub_edits = self.create_publisher(ParameterEvent, "~/edits", EDITS_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", LATCHED)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._pending_edits: deque = deque()
-        self._edits_ready = self.create_guard_condition(self._callback(self._publish_edits))
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._callback(self._spawn))
@@ -180,8 +178,17 @@ class CellworldNode(Node):
                                       self.world.scene.text, self.world.snapshot_info)
         self.pub_info.publish(msg)
 
+    def _unwanted(self, topic: str, publisher, force: bool) -> bool:
+        """Whether a periodic publish can be skipped: nothing changed since the last one, or
+        nobody listens (a subscriber that joins later gets the current world at the next
+        tick, so the latched topic stays true)."""
+        if force:
+            return False
+        return (self._published[topic] == self.world.version
+                or publisher.get_subscription_count() == 0)
+
     def _publish_points(self, force: bool = False) -> None:
-        if not force and self._published["points"] == self.world.version:
+        if self._unwanted("points", self.pub_points, force):
             return
         with self.world.lock:
             self._published["points"] = self.world.version
@@ -191,7 +198,7 @@ class CellworldNode(Node):
         self.pub_points.publish(msg)
 
     def _publish_markers(self, force: bool = False) -> None:
-        if not force and self._published["markers"] == self.world.version:
+        if self._unwanted("markers", self.pub_markers, force):
             return
         cap = self.config.markers_max_voxels
         with self.world.lock:
@@ -245,24 +252,15 @@ class CellworldNode(Node):
     # -- edits -------------------------------------------------------------------------------
     def _edit_reply(self, service: str, request_parameters, outcome: EditOutcome, response,
                     note: str = ""):
-        # ~/edits is published right after the reply has gone out (a guard condition), so a
-        # client's round trip does not wait for it; the order of edits is kept.
-        self._pending_edits.append((service, list(request_parameters), outcome, self._stamp()))
-        self._edits_ready.trigger()
         r = outcome.result
+        self.pub_edits.publish(ParameterEvent(
+            stamp=self._stamp(), node=service, new_parameters=list(request_parameters),
+            changed_parameters=[
+                _parameter("step", outcome.step), _parameter("changed", r.changed),
+                _parameter("skipped", r.skipped), _parameter("clipped", r.clipped),
+                _parameter("state_hash", outcome.state_hash)]))
         return self._accept(response, f"{r.summary()} step={outcome.step} "
                                       f"state_hash={outcome.state_hash}{note}")
-
-    def _publish_edits(self) -> None:
-        while self._pending_edits:
-            service, request_parameters, outcome, stamp = self._pending_edits.popleft()
-            r = outcome.result
-            self.pub_edits.publish(ParameterEvent(
-                stamp=stamp, node=service, new_parameters=request_parameters,
-                changed_parameters=[
-                    _parameter("step", outcome.step), _parameter("changed", r.changed),
-                    _parameter("skipped", r.skipped), _parameter("clipped", r.clipped),
-                    _parameter("state_hash", outcome.state_hash)]))
 
     @_refusing
     def _spawn(self, request, response):
@@ -374,6 +372,10 @@ def main(args=None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # a signal can shut the context down while the executor builds its wait set
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
