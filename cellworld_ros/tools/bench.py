@@ -181,21 +181,21 @@ def node_rows(quick: bool) -> list[dict]:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    with Client("cellworld_bench") as client:
-        # start to first ~/points, cold and warm
-        clouds = client.collect("/cellworld/points", PointCloud2)
-        with tempfile.TemporaryDirectory() as cache:
-            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-            for scene in ("cold", "warm"):
-                progress(f"node start to first ~/points, {scene} JIT cache")
-                seen = len(clouds)
+    # start to first ~/points, cold and warm: a fresh subscriber each time, as a user starts one
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for scene in ("cold", "warm"):
+            progress(f"node start to first ~/points, {scene} JIT cache")
+            with Client("cellworld_bench_startup") as client:
+                clouds = client.collect("/cellworld/points", PointCloud2)
                 start = time.perf_counter()
                 with NodeProcess({"scene": "island"}, env=env, ready_timeout=300):
-                    client.wait_for(clouds, count=seen + 1, timeout=300)
+                    client.wait_for(clouds, timeout=300)
                     rows.append(record("startup", 128, scene, 2,
                                        ms=round(1e3 * (time.perf_counter() - start)),
                                        what="node: process start to the first ~/points"))
 
+    with Client("cellworld_bench") as client:
         def diag_rate(diag, wait_s: float = 0.0) -> float:
             """The step rate of the second diagnostics message from now (after ``wait_s``)."""
             time.sleep(wait_s)
@@ -211,28 +211,34 @@ def node_rows(quick: bool) -> list[dict]:
         start = time.perf_counter()
         lib.step(200)
         library_rate = 200 / (time.perf_counter() - start)
-        with NodeProcess({"scene": "island", "step_rate_hz": 5000.0, "points_rate_hz": 1.0}):
-            diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
-            idle = diag_rate(diag, 3.0)
-            stop = threading.Event()
+        for configured in (5000.0, 200.0):
+            with NodeProcess({"scene": "island", "step_rate_hz": configured,
+                              "points_rate_hz": 1.0}):
+                diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+                idle = diag_rate(diag, 3.0)
+                stop = threading.Event()
 
-            def load_100hz() -> None:
-                while not stop.is_set():
-                    client.call("/cellworld/list_worlds", Trigger)
-                    time.sleep(0.01)
-            caller = threading.Thread(target=load_100hz)
-            caller.start()
-            try:
-                loaded = diag_rate(diag, 3.0)
-            finally:
-                stop.set()
-                caller.join()
-        rows.append(record("step", 128, "island_node", 2, steps_per_s=round(idle, 1),
-                           library_steps_per_s=round(library_rate, 1),
-                           what="live node stepping the island as fast as it can"))
-        rows.append(record("service", 128, "island_100hz_load", 2, steps_per_s=round(loaded, 1),
-                           slowdown_percent=round(100 * (1 - loaded / idle), 1),
-                           what="step rate while a client calls a service at 100 Hz"))
+                def load_100hz() -> None:
+                    while not stop.is_set():
+                        client.call("/cellworld/list_worlds", Trigger)
+                        time.sleep(0.01)
+                caller = threading.Thread(target=load_100hz)
+                caller.start()
+                try:
+                    loaded = diag_rate(diag, 3.0)
+                finally:
+                    stop.set()
+                    caller.join()
+            label = "as fast as it can" if configured > 1000 else f"at {configured:.0f} Hz"
+            if configured > 1000:
+                rows.append(record("step", 128, "island_node", 2, steps_per_s=round(idle, 1),
+                                   library_steps_per_s=round(library_rate, 1),
+                                   what="live node stepping the island as fast as it can"))
+            rows.append(record("service", 128, "island_100hz_load", 2,
+                               steps_per_s=round(loaded, 1), idle_steps_per_s=round(idle, 1),
+                               slowdown_percent=round(100 * (1 - loaded / idle), 1),
+                               what=f"step rate while a client calls a service at 100 Hz, "
+                                    f"node stepping {label}"))
 
         # spawn round trips, paused and stepping
         for scene, params in (("paused", {"start_paused": True}),

@@ -76,8 +76,11 @@ def test_spawn_in_mid_air_falls_then_remove_clear_reset(node, client):
     assert removed >= 100
     cleared = client.call("/cellworld/clear", Trigger)
     assert cleared.success and reason_counts(cleared.message)[0] == before.size - removed
+    infos = client.collect("/cellworld/world_info", String)
+    client.wait_for(infos)  # the latched one
     reset = client.call("/cellworld/reset_simulation", Trigger)
     assert reset.success and reason_value(reset.message, "step") == "0"
+    client.wait_for(infos, count=2)  # reset republishes the world's description
     # ~/edits carries each applied change, in order, with its counts and hash
     events = client.wait_for(edits, count=11, timeout=10)
     assert [e.node for e in events] == ["spawn"] * 7 + ["remove", "remove", "clear",
