@@ -7,11 +7,11 @@
 True
 """
 
-from . import jit as _jit  # noqa: F401  (fixes numba's threading layer and cache first)
+# jit first: it fixes numba's threading layer and cache directory before numba loads
+from .jit import set_threads, threading_layer  # isort: skip
 from .edits import EditResult, Region, box, cells, points, sphere
 from .elements import Element, ElementTable, Reaction, element_table_from_dict, load_element_table
 from .errors import CellworldError, EditError, ElementTableError, SceneError, SnapshotError
-from .jit import set_threads, threading_layer
 from .ledger import Ledger, count_elements
 from .partition import next_offsets, offsets_at
 from .scenes import Scene, build_world, find_scene, load_scene, scene_from_dict

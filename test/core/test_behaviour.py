@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cellworld_ros.core import box, cells
+from cellworld_ros.core import cells
 from conftest import make_sim
 
 STONE, SAND, WATER, LAVA, STEAM, OIL = 1, 2, 3, 4, 5, 6

@@ -5,7 +5,7 @@ import math
 import random
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.msg import Parameter, ParameterValue
 from std_srvs.srv import SetBool, Trigger
 
 from cellworld_ros.tools.harness import NodeProcess, reason_value
