@@ -154,9 +154,15 @@ def _tile_blocks(t, half, offset, nblocks):
 @jit_inline
 def _mark_dirty(dirty, x0, y0, z0, nx, ny, nz) -> None:
     """Flag every tile within one cell of the block at (x0, y0, z0)."""
-    for tx in range(max(x0 - 1, 0) // TILE, min(x0 + 2, nx - 1) // TILE + 1):
-        for ty in range(max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE + 1):
-            for tz in range(max(z0 - 1, 0) // TILE, min(z0 + 2, nz - 1) // TILE + 1):
+    tx0, tx1 = max(x0 - 1, 0) // TILE, min(x0 + 2, nx - 1) // TILE
+    ty0, ty1 = max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE
+    tz0, tz1 = max(z0 - 1, 0) // TILE, min(z0 + 2, nz - 1) // TILE
+    if tx0 == tx1 and ty0 == ty1 and tz0 == tz1:  # the common case: one tile
+        dirty[tx0, ty0, tz0] = 1
+        return
+    for tx in range(tx0, tx1 + 1):
+        for ty in range(ty0, ty1 + 1):
+            for tz in range(tz0, tz1 + 1):
                 dirty[tx, ty, tz] = 1
 
 
