@@ -178,17 +178,15 @@ class CellworldNode(Node):
                                       self.world.scene.text, self.world.snapshot_info)
         self.pub_info.publish(msg)
 
-    def _unwanted(self, topic: str, publisher, force: bool) -> bool:
-        """Whether a periodic publish can be skipped: nothing changed since the last one, or
-        nobody listens (a subscriber that joins later gets the current world at the next
-        tick, so the latched topic stays true)."""
-        if force:
-            return False
-        return (self._published[topic] == self.world.version
-                or publisher.get_subscription_count() == 0)
+    def _unchanged(self, topic: str, force: bool) -> bool:
+        """Whether a periodic publish can be skipped: nothing changed since the last one.
+
+        Clouds are published even while nobody subscribes, so that the latched sample a late
+        joiner receives is always the current world, never an old one."""
+        return not force and self._published[topic] == self.world.version
 
     def _publish_points(self, force: bool = False) -> None:
-        if self._unwanted("points", self.pub_points, force):
+        if self._unchanged("points", force):
             return
         with self.world.lock:
             self._published["points"] = self.world.version
@@ -198,7 +196,7 @@ class CellworldNode(Node):
         self.pub_points.publish(msg)
 
     def _publish_markers(self, force: bool = False) -> None:
-        if self._unwanted("markers", self.pub_markers, force):
+        if self._unchanged("markers", force):
             return
         cap = self.config.markers_max_voxels
         with self.world.lock:
