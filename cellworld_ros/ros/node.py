@@ -1,9 +1,12 @@
 """The cellworld node: wires the world to topics, services and timers, and nothing else.
 
 The work lives in :class:`WorldService` (the world and every change to it) and in
-:mod:`messages` (state to message). Every callback runs on one single-threaded executor, so a
-service call is answered between two steps, never during one; each step is one timer tick,
-so no callback can starve the others.
+:mod:`messages` (state to message). Timers and services run on one single-threaded executor:
+a service call is answered between two steps, never during one, and each step is one timer
+tick, so no callback starves the others. Clouds and markers, the expensive views, are built
+and published on a thread of their own from a copy of the grid taken under the world's lock,
+so that stepping and services go on meanwhile (numba's OpenMP layer allows two parallel
+kernels at once).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -69,6 +73,9 @@ class CellworldNode(Node):
         self.paused = self.config.start_paused
         self._published = {"points": -1, "markers": -1}
         self._markers_over_cap = False
+        # clouds and markers are built and published on a thread of their own
+        self._views = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cellworld_views")
+        self._view_jobs: dict[str, Future] = {}
 
         self.pub_info = self.create_publisher(String, "~/world_info", LATCHED)
         self.pub_points = self.create_publisher(PointCloud2, "~/points", LATCHED)
@@ -185,23 +192,39 @@ class CellworldNode(Node):
         joiner receives is always the current world, never an old one."""
         return not force and self._published[topic] == self.world.version
 
+    def _view_busy(self, topic: str) -> bool:
+        """Whether the view thread is still building the previous ``topic`` (the next tick
+        retries; nothing is queued behind it)."""
+        running = self._view_jobs.get(topic)
+        return running is not None and not running.done()
+
+    def _in_background(self, topic: str, job, force: bool) -> None:
+        """Run ``job`` (build and publish one view of the world) on the view thread, so that
+        services are answered and steps taken meanwhile; ``force`` runs it here and now."""
+        if force:
+            job()
+        else:
+            self._view_jobs[topic] = self._views.submit(self._callback(job))
+
     def _publish_points(self, force: bool = False) -> None:
-        if self._unchanged("points", force):
+        if self._unchanged("points", force) or (not force and self._view_busy("points")):
             return
-        with self.world.lock:
+        with self.world.lock:  # a copy: the view thread builds while the world steps on
             self._published["points"] = self.world.version
-            msg = messages.point_cloud(self.world.sim.world, self.world.table,
-                                       self.config.frame_id, self.config.step_period_s,
-                                       self.config.points_mode)
-        self.pub_points.publish(msg)
+            world = self.world.sim.world.copy()
+        config, table = self.config, self.world.table
+
+        def job() -> None:
+            self.pub_points.publish(messages.point_cloud(
+                world, table, config.frame_id, config.step_period_s, config.points_mode))
+        self._in_background("points", job, force)
 
     def _publish_markers(self, force: bool = False) -> None:
-        if self._unchanged("markers", force):
+        if self._unchanged("markers", force) or (not force and self._view_busy("markers")):
             return
         cap = self.config.markers_max_voxels
         with self.world.lock:
             self._published["markers"] = self.world.version
-            world = self.world.sim.world
             total = int(self.world.sim.counts()[1:].sum())
             stamp = self._stamp()
             if cap == 0 or total > cap:
@@ -215,10 +238,19 @@ class CellworldNode(Node):
                 self.pub_markers.publish(messages.delete_all_markers(self.config.frame_id, stamp))
                 return
             self._markers_over_cap = False
+            world = self.world.sim.world.copy()
+        table, frame_id = self.world.table, self.config.frame_id
+
+        def job() -> None:
             centres = centres_by_element(world.grid, world.origin, world.voxel_size,
-                                         [e.id for e in self.world.table.elements if e.id])
-        self.pub_markers.publish(messages.element_markers(
-            centres, self.world.table, self.config.frame_id, stamp, world.voxel_size))
+                                         [e.id for e in table.elements if e.id])
+            self.pub_markers.publish(messages.element_markers(centres, table, frame_id, stamp,
+                                                              world.voxel_size))
+        self._in_background("markers", job, force)
+
+    def destroy_node(self) -> None:
+        self._views.shutdown(wait=True, cancel_futures=True)
+        super().destroy_node()
 
     def _publish_diagnostics(self) -> None:
         report = self.world.report()
