@@ -25,9 +25,10 @@ class Simulation:
     """
 
     def __init__(self, world: World, table: ElementTable, skip_settled: bool = True) -> None:
-        if int(world.grid.max(initial=0)) >= table.wall or not np.isin(
-                np.unique(world.grid), [e.id for e in table.elements]).all():
-            msg = "world holds element ids the table does not define"
+        present = set(np.flatnonzero(count_elements(world.grid, 256)).tolist())
+        unknown = present - {e.id for e in table.elements}
+        if unknown:
+            msg = f"world holds element ids {sorted(unknown)} that the table does not define"
             raise EditError(msg)
         self.world = world
         self.table = table
