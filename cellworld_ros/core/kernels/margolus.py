@@ -89,9 +89,13 @@ def _transact(cells, c, t, used, action, product_mover, product_target, reaction
 
 
 @jit_inline
-def _turn(cells, c, used, chains, masks, ps, pf, pu, action, product_mover, product_target,
+def _turn(cells, c, used, chains, masks, r, action, product_mover, product_target,
           reaction_index, size, counts, g) -> int:
-    """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened)."""
+    """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
+
+    ``r`` holds the block's random bits; ``(r >> 8) % 1296`` gives four base-6 digits, the
+    permutations of Slide, Flow and Unbound's two tiers (read only when a rule needs them:
+    a falling voxel never does)."""
     a = cells[c]
     nrules = chains.shape[1]
     for ri in range(nrules):
@@ -102,43 +106,57 @@ def _turn(cells, c, used, chains, masks, ps, pf, pu, action, product_mover, prod
             if not (c & 4):
                 continue  # the cells below lie outside this block
             if rule == GRAVITY:
-                r = _transact(cells, c, c ^ 4, used, action, product_mover, product_target,
+                t = _transact(cells, c, c ^ 4, used, action, product_mover, product_target,
                               reaction_index, size, counts, g)
-                if r >= 0:
-                    return r
+                if t >= 0:
+                    return t
                 continue
-        row, p, n = (0, ps, 3) if rule == SLIDE else ((1, pf, 3) if rule == FLOW else (2, pu, 7))
+        perm_code = (r >> 8) % 1296
+        if rule == SLIDE:
+            row, p, n = 0, perm_code % 6, 3
+        elif rule == FLOW:
+            row, p, n = 1, (perm_code // 6) % 6, 3
+        else:
+            row, p, n = 2, perm_code // 36, 7  # two-axis tier + 6 * one-axis tier
         for k in range(n):
-            r = _transact(cells, c, c ^ masks[row, p, k], used, action, product_mover,
+            t = _transact(cells, c, c ^ masks[row, p, k], used, action, product_mover,
                           product_target, reaction_index, size, counts, g)
-            if r >= 0:
-                return r
+            if t >= 0:
+                return t
     return used
 
 
 @jit_inline
 def _block(cells, rbits, chains, masks, action, product_mover, product_target, reaction_index,
            size, wall, counts, g) -> bool:
-    """Process one gathered block in place; True if any cell changed."""
+    """Process one gathered block in place; True if any cell changed.
+
+    Only cells holding matter take a turn: their positions, in turn order, are collected as a
+    bit mask first, which costs fewer unpredictable branches than testing each cell."""
     r = np.int64(rbits >> np.uint64(1))  # 63 random bits, as a signed integer
-    perm_code = (r >> 8) % 1296
-    ps = perm_code % 6
-    pf = (perm_code // 6) % 6
-    pu = perm_code // 36  # two-axis tier + 6 * one-axis tier
+    occupied = 0
+    for lc in range(8):
+        v = cells[lc]
+        occupied |= np.int64((v != 0) & (v != wall)) << lc
     used = 0
     for layer in range(1, -1, -1):
         shift = 0 if layer == 1 else 3
         start = (r >> shift) & 3
         step_dir = 1 if ((r >> (shift + 2)) & 1) == 0 else 3
+        in_layer = occupied >> (4 * layer)
+        turns = 0  # bit k: the k-th cell of this layer's turn order holds matter
         for k in range(4):
             i = (start + k * step_dir) & 3
-            c = (i ^ (i >> 1)) + 4 * layer  # Gray code: round the square
+            turns |= ((in_layer >> (i ^ (i >> 1))) & 1) << k  # Gray code: round the square
+        while turns:
+            low = turns & -turns
+            k = (low >> 1) - (low >> 3)  # index of the lowest set bit (1, 2, 4, 8 -> 0..3)
+            turns ^= low
+            i = (start + k * step_dir) & 3
+            c = (i ^ (i >> 1)) + 4 * layer
             if used & (1 << c):
                 continue
-            a = cells[c]
-            if a == 0 or a == wall:
-                continue
-            used = _turn(cells, c, used, chains, masks, ps, pf, pu, action, product_mover,
+            used = _turn(cells, c, used, chains, masks, r, action, product_mover,
                          product_target, reaction_index, size, counts, g)
     return used != 0
 
