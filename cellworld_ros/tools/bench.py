@@ -378,8 +378,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
+    parser.add_argument("--table-only", action="store_true",
+                        help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    groups = args.only or ["step", "settled", "startup", "node"]
+    order = ["step", "settled", "startup", "node"]
+    if args.table_only:
+        write_readme_table(json.loads(args.output.read_text()))
+        return 0
+    groups = args.only or order
     table = load_element_table(ROOT / "config" / "elements.yaml")
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
@@ -390,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             rows += [{**row, "group": group} for row in runners[group]()]
     if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
         kept = [r for r in json.loads(args.output.read_text()) if r.get("group") not in groups]
-        rows = kept + rows
+        rows = sorted(kept + rows, key=lambda r: order.index(r.get("group", "node")))
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(rows, indent=1) + "\n")
     progress(f"wrote {args.output}")
