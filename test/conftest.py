@@ -8,8 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cellworld_ros.core import (Ledger, Simulation, World, element_table_from_dict,
-                                load_element_table)
+from cellworld_ros.core import Simulation, World, element_table_from_dict, load_element_table
 
 ROOT = Path(__file__).resolve().parents[1]
 ELEMENTS = ROOT / "config" / "elements.yaml"
@@ -32,8 +31,7 @@ def oil_table():
 
 def make_world(grid: np.ndarray, table, seed: int = 1, voxel_size: float = 0.1) -> World:
     grid = np.array(grid, dtype=np.uint8, order="C")  # a copy: worlds never share a grid
-    return World(grid=grid, voxel_size=voxel_size, origin=(0.0, 0.0, 0.0), seed=seed, step=0,
-                 offsets=(0, 0, 0), ledger=Ledger.opened_on(grid, table.size))
+    return World.fresh(grid, table.size, voxel_size=voxel_size, seed=seed)
 
 
 def make_sim(grid: np.ndarray, table, seed: int = 1, skip_settled: bool = True) -> Simulation:

@@ -13,7 +13,7 @@ from .edits import EditResult, Region, box, cells, points, sphere
 from .elements import Element, ElementTable, Reaction, element_table_from_dict, load_element_table
 from .errors import CellworldError, EditError, ElementTableError, SceneError, SnapshotError
 from .ledger import Ledger, count_elements
-from .partition import next_offsets, offsets_at
+from .partition import next_offsets
 from .scenes import Scene, build_world, find_scene, load_scene, scene_from_dict
 from .simulation import Simulation
 from .snapshot import load_snapshot, save_snapshot
@@ -23,6 +23,6 @@ __all__ = [
     "CellworldError", "EditError", "EditResult", "Element", "ElementTable", "ElementTableError",
     "Ledger", "Reaction", "Region", "Scene", "SceneError", "Simulation", "SnapshotError", "World",
     "box", "build_world", "cells", "count_elements", "element_table_from_dict", "find_scene",
-    "load_element_table", "load_scene", "load_snapshot", "next_offsets", "offsets_at", "points",
+    "load_element_table", "load_scene", "load_snapshot", "next_offsets", "points",
     "save_snapshot", "scene_from_dict", "set_threads", "sphere", "state_hash", "threading_layer",
 ]

@@ -69,6 +69,12 @@ class Ledger:
         return out
 
 
+def undefined_ids(grid: np.ndarray, defined) -> list[int]:
+    """The ids present in ``grid`` that are not in ``defined`` (sorted)."""
+    present = np.flatnonzero(count_elements(grid, 256)).tolist()
+    return sorted(set(present) - set(defined))
+
+
 def count_elements(grid: np.ndarray, size: int) -> np.ndarray:
     """Cells per element id (int64, length ``size``)."""
     out = np.zeros(size, dtype=np.int64)

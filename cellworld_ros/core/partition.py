@@ -32,14 +32,6 @@ def next_offsets(seed: int, step: int, offsets: tuple[int, int, int]) -> tuple[i
     return (x, y, step % 2)
 
 
-def offsets_at(seed: int, step: int) -> tuple[int, int, int]:
-    """The offsets of step ``step`` from the start (for tests and replay; O(step))."""
-    offsets = (0, 0, 0)
-    for s in range(1, step + 1):
-        offsets = next_offsets(seed, s, offsets)
-    return offsets
-
-
 def describe() -> dict:
     """The schedule as ``~/world_info`` documents it."""
     return {

@@ -24,7 +24,6 @@ import yaml
 
 from .elements import ElementTable
 from .errors import SceneError
-from .ledger import Ledger
 from .world import World
 
 FILL_KINDS = ("terrain", "box", "sphere")
@@ -140,15 +139,10 @@ def build_world(scene: Scene, table: ElementTable, size: tuple[int, int, int] | 
         if body.get("mode", "fill") == "fill":
             mask &= grid == 0
         grid[mask] = element
-    return World(
-        grid=grid,
-        voxel_size=float(voxel_size if voxel_size is not None else scene.voxel_size),
-        origin=tuple(origin if origin is not None else scene.origin),
-        seed=int(seed if seed is not None else scene.seed),
-        step=0,
-        offsets=(0, 0, 0),
-        ledger=Ledger.opened_on(grid, table.size),
-    )
+    return World.fresh(grid, table.size,
+                       voxel_size=voxel_size if voxel_size is not None else scene.voxel_size,
+                       origin=origin if origin is not None else scene.origin,
+                       seed=seed if seed is not None else scene.seed)
 
 
 def _centres(grid: np.ndarray) -> list[np.ndarray]:

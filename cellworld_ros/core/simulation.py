@@ -8,7 +8,7 @@ from . import edits
 from .elements import ElementTable
 from .errors import EditError
 from .kernels import margolus
-from .ledger import count_elements
+from .ledger import count_elements, undefined_ids
 from .partition import next_offsets
 from .rng import DOMAIN_BLOCK, step_key
 from .world import World, state_hash
@@ -25,10 +25,9 @@ class Simulation:
     """
 
     def __init__(self, world: World, table: ElementTable, skip_settled: bool = True) -> None:
-        present = set(np.flatnonzero(count_elements(world.grid, 256)).tolist())
-        unknown = present - {e.id for e in table.elements}
+        unknown = undefined_ids(world.grid, (e.id for e in table.elements))
         if unknown:
-            msg = f"world holds element ids {sorted(unknown)} that the table does not define"
+            msg = f"world holds element ids {unknown} that the table does not define"
             raise EditError(msg)
         self.world = world
         self.table = table

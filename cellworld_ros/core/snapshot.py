@@ -19,7 +19,7 @@ import numpy as np
 
 from .elements import ElementTable, element_table_from_dict
 from .errors import ElementTableError, SnapshotError
-from .ledger import FIELDS, Ledger
+from .ledger import FIELDS, Ledger, undefined_ids
 from .world import World, state_hash
 
 FORMAT = "cellworld-snapshot"
@@ -89,9 +89,9 @@ def load_snapshot(path: str | Path) -> tuple[World, ElementTable, dict]:
     if grid.dtype != np.uint8 or grid.ndim != 3 or min(grid.shape) < 2:
         raise fail(f"grid must be a 3D uint8 array with every size >= 2, got {grid.dtype} "
                    f"{grid.shape}")
-    unknown = set(np.unique(grid).tolist()) - {e.id for e in table.elements}
+    unknown = undefined_ids(grid, (e.id for e in table.elements))
     if unknown:
-        raise fail(f"grid holds element ids {sorted(unknown)} that its table does not define")
+        raise fail(f"grid holds element ids {unknown} that its table does not define")
     try:
         ledger = Ledger(*(np.asarray(contents[f"ledger_{f}"], dtype=np.int64) for f in FIELDS))
         offsets = tuple(int(v) for v in header["offsets"])

@@ -32,13 +32,16 @@ class World:
     def shape(self) -> tuple[int, int, int]:
         return tuple(int(n) for n in self.grid.shape)
 
+    @classmethod
+    def fresh(cls, grid: np.ndarray, table_size: int, voxel_size: float = 0.1,
+              origin: tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0) -> World:
+        """A world at step 0 on ``grid``, its ledger opened on the grid's counts."""
+        return cls(grid=grid, voxel_size=float(voxel_size), origin=tuple(origin), seed=int(seed),
+                   step=0, offsets=(0, 0, 0), ledger=Ledger.opened_on(grid, table_size))
+
     def copy(self) -> World:
         return World(self.grid.copy(), self.voxel_size, self.origin, self.seed, self.step,
                      self.offsets, self.ledger.copy())
-
-    def cell_centres(self, cells: np.ndarray) -> np.ndarray:
-        """Centres in metres of integer cells (N x 3)."""
-        return np.asarray(self.origin) + (np.asarray(cells, dtype=np.float64) + 0.5) * self.voxel_size
 
 
 def state_hash(world: World) -> str:

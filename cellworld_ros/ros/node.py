@@ -307,9 +307,13 @@ class CellworldNode(Node):
 
     def _reset(self, request, response):
         outcome = self.world.reset()
+        self._announce_new_world()
+        return self._edit_reply("reset_simulation", [], outcome, response)
+
+    def _announce_new_world(self) -> None:
+        """After a reset or a load: the world's description and its step, at once."""
         self._publish_world_info()
         self._publish_clock()
-        return self._edit_reply("reset_simulation", [], outcome, response)
 
     def _set_paused(self, request, response):
         self.paused = bool(request.data)
@@ -344,8 +348,7 @@ class CellworldNode(Node):
     def _load(self, request, response):
         name = requests.snapshot_name("load_world", request.parameters)
         outcome = self.world.load(name)
-        self._publish_world_info()
-        self._publish_clock()
+        self._announce_new_world()
         return self._edit_reply("load_world", request.parameters, outcome, response,
                                 f" loaded {name!r}")
 

@@ -112,11 +112,15 @@ class WorldService:
     def reset(self) -> EditOutcome:
         world = self._initial_world()
         with self.lock:
-            before = self.sim.world.grid
-            changed = int((before != world.grid).sum())
-            self.sim.replace_world(world)
-            self.snapshot_info = {}
-            return self._outcome(EditResult(changed, world.grid.size - changed, 0))
+            return self._continue_from(world, {})
+
+    def _continue_from(self, world, snapshot_info: dict) -> EditOutcome:
+        """Replace the world (a reset or a load; the lock is held); counts the cells that
+        changed."""
+        changed = int((self.sim.world.grid != world.grid).sum())
+        self.sim.replace_world(world)
+        self.snapshot_info = snapshot_info
+        return self._outcome(EditResult(changed, world.grid.size - changed, 0))
 
     # -- snapshots ---------------------------------------------------------------------------
     def _snapshot_path(self, name: str) -> Path:
@@ -141,12 +145,9 @@ class WorldService:
                 msg = (f"snapshot {name!r} is a world of {list(world.shape)} cells; this node's "
                        f"world is {list(self.sim.world.shape)}")
                 raise requests.RequestError(msg)
-            before = self.sim.world.grid
-            changed = int((before != world.grid).sum())
-            self.sim.replace_world(world)
-            self.snapshot_info = {"snapshot": {"name": name, "state_hash": header["state_hash"],
-                                               "scene": header.get("scene", "")}}
-            return self._outcome(EditResult(changed, world.grid.size - changed, 0))
+            return self._continue_from(world, {"snapshot": {
+                "name": name, "state_hash": header["state_hash"],
+                "scene": header.get("scene", "")}})
 
     def list_snapshots(self) -> list[str]:
         folder = self.config.worlds_dir

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import Simulation, build_world, load_element_table, load_scene, set_threads
+from ..core import Simulation, World, build_world, load_element_table, load_scene, set_threads
 from ..core.jit import jit_parallel
 from . import bench_scenes
 
@@ -173,6 +173,7 @@ def startup_rows() -> list[dict]:
 
 def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
     from std_srvs.srv import Trigger
 
@@ -262,8 +263,8 @@ def node_rows(quick: bool) -> list[dict]:
 
         # memory of a 256^3 island, whole node, full cloud to a subscriber
         progress("resident memory of a 256^3 island node with its full cloud")
-        clouds = client.collect("/cellworld/points", PointCloud2,
-                                qos=__import__("rclpy").qos.QoSProfile(depth=1), raw=True)
+        clouds = client.collect("/cellworld/points", PointCloud2, qos=QoSProfile(depth=1),
+                                raw=True)
         with NodeProcess({"scene": "island", "world_size": [256, 256, 256],
                           "points_rate_hz": 2.0}) as node:
             client.wait_for(clouds, timeout=120)
@@ -304,7 +305,7 @@ def cloud_row() -> dict:
     os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                           str(config_dir() / "fastdds_large_messages.xml"))
     table = load_element_table(ROOT / "config" / "elements.yaml")
-    world = bench_scenes._world(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table)
+    world = World.fresh(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table.size)
     sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     assert sink.stdout.readline().strip() == "ready"

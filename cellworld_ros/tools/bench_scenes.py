@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import (ElementTable, Ledger, Simulation, World, build_world, cells, load_scene,
+from ..core import (ElementTable, Simulation, World, build_world, cells, load_scene,
                     scene_from_dict)
 
 STORM_MIX = {"sand": 5, "water": 4, "steam": 1}
 STORM_FILL = 0.3
 REGION = 16
-
-
-def _world(grid: np.ndarray, table: ElementTable, seed: int = 1) -> World:
-    return World(grid, 0.1, (0.0, 0.0, 0.0), seed, 0, (0, 0, 0), Ledger.opened_on(grid, table.size))
 
 
 def storm_grid(shape, table: ElementTable, seed: int = 1) -> np.ndarray:
@@ -30,7 +26,7 @@ def storm_grid(shape, table: ElementTable, seed: int = 1) -> np.ndarray:
 
 
 def storm(size: int, table: ElementTable) -> Simulation:
-    return Simulation(_world(storm_grid((size, size, size), table), table), table)
+    return Simulation(World.fresh(storm_grid((size,) * 3, table), table.size, seed=1), table)
 
 
 def rest(size: int, table: ElementTable, island_path, progress=None) -> Simulation:

@@ -121,8 +121,7 @@ def test_bad_snapshots_are_refused_and_change_nothing(node, client, tmp_path):
 
     import yaml
 
-    from cellworld_ros.core import (Ledger, World, element_table_from_dict, load_element_table,
-                                    save_snapshot)
+    from cellworld_ros.core import World, element_table_from_dict, load_element_table, save_snapshot
     from cellworld_ros.tools.harness import ROOT
     client.edit("/cellworld/save_world", name="good")
     good = node.worlds / "good.npz"
@@ -130,15 +129,13 @@ def test_bad_snapshots_are_refused_and_change_nothing(node, client, tmp_path):
     corrupt.write_bytes(good.read_bytes()[:200])
     table = load_element_table(ROOT / "config" / "elements.yaml")
     small = np.zeros((8, 8, 8), np.uint8)
-    save_snapshot(node.worlds / "small.npz", World(small, 0.1, (0, 0, 0), 0, 0, (0, 0, 0),
-                                                   Ledger.opened_on(small, table.size)), table)
+    save_snapshot(node.worlds / "small.npz", World.fresh(small, table.size), table)
     document = yaml.safe_load((ROOT / "config" / "elements.yaml").read_text())
     document["elements"].append({"id": 6, "name": "oil", "state": "liquid", "density": 1.5,
                                  "rules": ["gravity", "slide", "flow"], "color": [1, 2, 3]})
     oily = element_table_from_dict(document)
     grid = np.zeros((64, 64, 32), np.uint8)
-    save_snapshot(node.worlds / "oily.npz", World(grid, 0.1, (0, 0, 0), 0, 0, (0, 0, 0),
-                                                  Ledger.opened_on(grid, oily.size)), oily)
+    save_snapshot(node.worlds / "oily.npz", World.fresh(grid, oily.size), oily)
     shutil.copy(good, node.worlds / "renamed.npz")
     before = _hash_now(client)
     for name, message in (("corrupt", "corrupt or truncated"), ("small", "[8, 8, 8]"),
