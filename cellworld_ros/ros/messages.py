@@ -134,9 +134,29 @@ def world_info(world: World, table: ElementTable, frame_id: str, step_period_s: 
     return String(data=yaml.safe_dump(document, sort_keys=False))
 
 
-def diagnostics(stamp: Time, values: dict, balanced: bool, message: str) -> DiagnosticArray:
+def world_diagnostics(stamp: Time, report: dict, table: ElementTable, rate_hz: float,
+                      ms_per_step: float, paused: bool, fault: str = "",
+                      published: dict[str, int] | None = None) -> DiagnosticArray:
+    """``/diagnostics``: step, rate, voxels per element, the ledger, the hash, faults and the
+    publish count of every topic. ERROR when the ledger is out of balance or a part faulted."""
+    values = {"step": report["step"], "paused": paused, "step_rate_hz": f"{rate_hz:.2f}",
+              "ms_per_step": f"{ms_per_step:.3f}", "ledger_balanced": report["balanced"],
+              "state_hash": report["state_hash"]}
+    for e in table.elements:
+        if e.id:
+            values[f"voxels.{e.name}"] = int(report["counts"][e.id])
+    for name, row in report["ledger"].items():
+        for term, count in row.items():
+            values[f"ledger.{name}.{term}"] = count
+    for topic, count in (published or {}).items():
+        values[f"published.{topic}"] = count
+    problems = [] if report["balanced"] else ["LEDGER OUT OF BALANCE"]
+    if fault:
+        values["fault"] = fault
+        problems.append(f"fault: {fault}")
     status = DiagnosticStatus(
-        level=DiagnosticStatus.OK if balanced else DiagnosticStatus.ERROR,
-        name="cellworld: world", hardware_id="cellworld", message=message,
+        level=DiagnosticStatus.ERROR if problems else DiagnosticStatus.OK,
+        name="cellworld: world", hardware_id="cellworld",
+        message="; ".join(problems) or "ledger balanced",
         values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
     return DiagnosticArray(header=Header(stamp=stamp), status=[status])

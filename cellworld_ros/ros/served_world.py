@@ -1,4 +1,10 @@
-"""Everything the node does to its world, without ROS: load, step, edit, save, report.
+"""The world as the node serves it, without ROS: load, step, edit, save, report.
+
+Three objects, from the outside in: a :class:`ServedWorld` (this module: the lock, the request
+checks, the snapshot folder, the edit numbering, the step rate) holds a
+:class:`~cellworld_ros.core.Simulation` (the kernel and its caches), which steps and edits a
+:class:`~cellworld_ros.core.World` (the state itself: grid, step, seed, ledger), reached here as
+:attr:`ServedWorld.state`.
 
 The node class only wires topics, services and timers to this object; each method takes plain
 values, returns plain values and raises ``RequestError`` or a core error for a refused request
@@ -17,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import (CellworldError, ElementTable, ElementTableError, SceneError, Simulation,
-                    build_world, find_scene, load_element_table, load_scene, load_snapshot,
+                    World, build_world, find_scene, load_element_table, load_scene, load_snapshot,
                     save_snapshot)
 from ..core.edits import EditResult
 from . import requests
@@ -35,16 +41,18 @@ class EditOutcome:
     step: int
     result: EditResult
     state_hash: str
+    #: The edit's number in this run, from 1 (a reset or a load starts a run, as its edit 1).
+    seq: int
 
 
-class WorldService:
+class ServedWorld:
     def __init__(self, config: NodeConfig) -> None:
         self.config = config
         try:
             self.table: ElementTable = load_element_table(config.elements_file)
             scene_path = find_scene(config.scene, config_dir() / "scenes")
             self.scene = load_scene(scene_path)
-            self.sim = Simulation(self._initial_world(), self.table)
+            self.simulation = Simulation(self._initial_world(), self.table)
         except (SceneError, ElementTableError) as exc:
             raise ConfigError(str(exc)) from None
         except CellworldError as exc:
@@ -53,11 +61,17 @@ class WorldService:
         self.lock = threading.Lock()
         self.max_edit_cells = config.max_edit_cells  # may change at run time
         self.version = 0  # bumped by every change of the grid
+        self.edits_in_run = 0
         self.snapshot_info: dict = {}
         self._step_times: deque[float] = deque(maxlen=RATE_WINDOW)
         self._step_stamps: deque[float] = deque(maxlen=RATE_WINDOW)
 
-    def _initial_world(self):
+    @property
+    def state(self) -> World:
+        """The world state (grid, step, seed, ledger) being served."""
+        return self.simulation.world
+
+    def _initial_world(self) -> World:
         c = self.config
         return build_world(self.scene, self.table, size=c.world_size, voxel_size=c.voxel_size,
                            origin=c.origin, seed=c.seed)
@@ -67,11 +81,26 @@ class WorldService:
         with self.lock:
             for _ in range(steps):
                 start = time.perf_counter()
-                self.sim.step()
+                self.simulation.step()
                 end = time.perf_counter()
                 self._step_times.append(end - start)
                 self._step_stamps.append(end)
             self.version += 1
+
+    def step_paused(self, steps: int, paused: bool, limit: int, after_each=None) -> str:
+        """``~/step_simulation``: ``steps`` steps of a paused world, ``after_each()`` after
+        every one (the node publishes ``/clock``); the reply's reason."""
+        if not paused:
+            raise requests.RequestError(
+                "refused: the simulation is running; pause it first (~/set_paused true)")
+        if not 1 <= steps <= limit:
+            raise requests.RequestError(
+                f"steps must be from 1 to max_steps_per_call={limit}, got {steps}")
+        for _ in range(steps):
+            self.step(1)
+            if after_each is not None:
+                after_each()
+        return f"stepped={steps} step={self.state.step} state_hash={self.simulation.state_hash()}"
 
     def rates(self) -> tuple[float, float]:
         """Achieved steps per second (over the last steps) and mean ms per step."""
@@ -84,9 +113,11 @@ class WorldService:
         return rate, 1e3 * float(np.mean(times)) if times else 0.0
 
     # -- edits -------------------------------------------------------------------------------
-    def _outcome(self, result: EditResult) -> EditOutcome:
+    def _outcome(self, result: EditResult, new_run: bool = False) -> EditOutcome:
         self.version += 1
-        return EditOutcome(self.sim.world.step, result, self.sim.state_hash())
+        self.edits_in_run = 1 if new_run else self.edits_in_run + 1
+        return EditOutcome(self.state.step, result, self.simulation.state_hash(),
+                           self.edits_in_run)
 
     def spawn(self, values: dict) -> EditOutcome:
         if "element" not in values:
@@ -95,19 +126,19 @@ class WorldService:
             raise requests.RequestError(msg)
         region = requests.region(values)
         with self.lock:
-            result = self.sim.spawn(region, values["element"], values.get("mode", "fill"),
+            result = self.simulation.spawn(region, values["element"], values.get("mode", "fill"),
                                     self.max_edit_cells)
             return self._outcome(result)
 
     def remove(self, values: dict) -> EditOutcome:
         region = requests.region(values)
         with self.lock:
-            result = self.sim.remove(region, values.get("element"), self.max_edit_cells)
+            result = self.simulation.remove(region, values.get("element"), self.max_edit_cells)
             return self._outcome(result)
 
     def clear(self) -> EditOutcome:
         with self.lock:
-            return self._outcome(self.sim.clear())
+            return self._outcome(self.simulation.clear())
 
     def reset(self) -> EditOutcome:
         world = self._initial_world()
@@ -117,10 +148,10 @@ class WorldService:
     def _continue_from(self, world, snapshot_info: dict) -> EditOutcome:
         """Replace the world (a reset or a load; the lock is held); counts the cells that
         changed."""
-        changed = int((self.sim.world.grid != world.grid).sum())
-        self.sim.replace_world(world)
+        changed = int((self.state.grid != world.grid).sum())
+        self.simulation.replace_world(world)
         self.snapshot_info = snapshot_info
-        return self._outcome(EditResult(changed, world.grid.size - changed, 0))
+        return self._outcome(EditResult(changed, world.grid.size - changed, 0), new_run=True)
 
     # -- snapshots ---------------------------------------------------------------------------
     def _snapshot_path(self, name: str) -> Path:
@@ -130,7 +161,7 @@ class WorldService:
         path = self._snapshot_path(name)
         path.parent.mkdir(parents=True, exist_ok=True)
         with self.lock:
-            return save_snapshot(path, self.sim.world, self.table, scene=self.scene.name)
+            return save_snapshot(path, self.simulation.world, self.table, scene=self.scene.name)
 
     def load(self, name: str) -> EditOutcome:
         path = self._snapshot_path(name)
@@ -141,9 +172,9 @@ class WorldService:
                    f"{', '.join(e.name for e in self.table.elements)}")
             raise requests.RequestError(msg)
         with self.lock:
-            if world.shape != self.sim.world.shape:
+            if world.shape != self.state.shape:
                 msg = (f"snapshot {name!r} is a world of {list(world.shape)} cells; this node's "
-                       f"world is {list(self.sim.world.shape)}")
+                       f"world is {list(self.state.shape)}")
                 raise requests.RequestError(msg)
             return self._continue_from(world, {"snapshot": {
                 "name": name, "state_hash": header["state_hash"],
@@ -161,11 +192,11 @@ class WorldService:
     def report(self) -> dict:
         """Step, counts, ledger and hash: what ``/diagnostics`` says."""
         with self.lock:
-            world = self.sim.world
-            counts = self.sim.counts()
+            world = self.simulation.world
+            counts = self.simulation.counts()
             ledger = world.ledger.as_dict(self.table.names, world.grid)
-            balanced = self.sim.balanced()
-            digest = self.sim.state_hash()
+            balanced = self.simulation.balanced()
+            digest = self.simulation.state_hash()
             step = world.step
         return {"step": step, "counts": counts, "ledger": ledger, "balanced": balanced,
                 "state_hash": digest}

@@ -1,0 +1,63 @@
+"""The node's publishers, by topic, with their publish counts and listeners.
+
+Every message the node sends goes through :meth:`Outputs.publish`, so that ``/diagnostics`` can
+say how many each topic has published (a recorder counts its drops against them) and a mirror
+such as the live view can see each message once, without each publisher knowing of it.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+from rclpy.node import Node
+
+#: ``listener(topic, msg_type, message)``: ``message`` is a message or its serialized bytes.
+Listener = Callable[[str, type, object], None]
+
+
+class Outputs:
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._publishers: dict[str, object] = {}
+        self._types: dict[str, type] = {}
+        self._counts: dict[str, int] = {}
+        self._listeners: list[Listener] = []
+        self._lock = threading.Lock()  # views publish from their own thread
+
+    def add(self, key: str, msg_type: type, topic: str, qos, **kwargs):
+        """Create the publisher ``key`` (``kwargs`` go to ``create_publisher``)."""
+        publisher = self._node.create_publisher(msg_type, topic, qos, **kwargs)
+        self._publishers[key] = publisher
+        self._types[key] = msg_type
+        self._counts[publisher.topic_name] = 0
+        return publisher
+
+    def remove(self, key: str) -> None:
+        publisher = self._publishers.pop(key, None)
+        if publisher is not None:
+            self._types.pop(key)
+            self._node.destroy_publisher(publisher)
+
+    def publisher(self, key: str):
+        return self._publishers[key]
+
+    def add_listener(self, listener: Listener) -> None:
+        self._listeners.append(listener)
+
+    def publish(self, key: str, message) -> None:
+        """Publish a message, or its serialized bytes, on ``key``."""
+        publisher = self._publishers[key]
+        publisher.publish(message)
+        with self._lock:
+            self._counts[publisher.topic_name] += 1
+        for listener in self._listeners:
+            listener(publisher.topic_name, self._types[key], message)
+
+    def counts(self) -> dict[str, int]:
+        """Messages published so far, by full topic name."""
+        with self._lock:
+            return dict(self._counts)
+
+    def subscribers(self, key: str) -> int:
+        return self._publishers[key].get_subscription_count()

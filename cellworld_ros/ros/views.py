@@ -1,0 +1,65 @@
+"""The node's views of its world (clouds, markers, camera images): built off the executor.
+
+:class:`ViewThread` runs each view's build-and-publish job on one worker thread, so that
+services are answered and steps taken meanwhile (numba's OpenMP layer allows two parallel
+kernels at once). A view whose previous job is still running is skipped, never queued; a view
+whose job raises is stopped (see :mod:`faults`). :class:`MarkerCap` is the marker size policy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+
+from .faults import Faults
+
+
+class ViewThread:
+    def __init__(self, faults: Faults, alive: Callable[[], bool]) -> None:
+        self._faults = faults
+        self._alive = alive  # false while shutting down: a failed publish is no fault then
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cellworld_views")
+        self._jobs: dict[str, Future] = {}
+
+    def may_run(self, view: str) -> bool:
+        """Whether ``view`` may start a job now: not stopped by a fault, not still busy."""
+        running = self._jobs.get(view)
+        return view not in self._faults and (running is None or running.done())
+
+    def run(self, view: str, job: Callable[[], None], here: bool = False) -> None:
+        """Run ``job`` for ``view`` on the view thread (``here``: now, on the caller's)."""
+        if here:
+            self._guarded(view, job)
+        else:
+            self._jobs[view] = self._pool.submit(self._guarded, view, job)
+
+    def _guarded(self, view: str, job: Callable[[], None]) -> None:
+        try:
+            job()
+        except Exception as exc:  # noqa: BLE001 - a view's fault stops that view only
+            if self._alive():
+                self._faults.report(view, exc)
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class MarkerCap:
+    """Markers above ``markers_max_voxels`` (0: always): one DELETEALL, one warning, then
+    nothing until the world is small enough again."""
+
+    def __init__(self) -> None:
+        self.over = False
+
+    def decide(self, total: int, cap: int) -> str:
+        """``publish`` the markers, ``delete`` them all (with the warning), or ``skip``."""
+        if cap and total <= cap:
+            self.over = False
+            return "publish"
+        if self.over:
+            return "skip"
+        self.over = True
+        return "delete"
+
+    def reset(self) -> None:
+        self.over = False
