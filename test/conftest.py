@@ -1,12 +1,26 @@
-"""Shared fixtures. Each test run gets its own ROS domain (set by the test command); nothing here
-starts ROS."""
+"""Shared fixtures. Each test run gets its own ROS domain (``./dev test`` picks one; a plain
+``python -m pytest`` in the venv gets one here); nothing here starts ROS."""
 
 from __future__ import annotations
 
+import os
+import random
+import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
+
+# The environment ./dev gives, for a plain `python -m pytest` in the venv: a ROS domain of this
+# run's own, discovery on this machine only (set before any node starts).
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.randrange(10, 210)))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+try:
+    import rclpy  # noqa: F401  (the ROS 2 Jazzy wheels: Python 3.12 and the venv)
+except ImportError:
+    pytest.exit(f"these tests need the project's venv (Python 3.12 with the ROS 2 wheels); "
+                f"{sys.executable} cannot import rclpy: run them with ./dev test", returncode=2)
+
+import numpy as np
 
 from cellworld_ros.core import Simulation, World, element_table_from_dict, load_element_table
 

@@ -386,7 +386,24 @@ def _parameter(name: str, value) -> Parameter:
     return Parameter(name=name, value=v)
 
 
+USAGE = """usage: cellworld_node [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r OLD:=NEW]...]
+
+The cellworld node: a falling-sand world served over ROS 2 (topics and services under
+/cellworld/, /clock, /diagnostics). Parameters (defaults in config/cellworld.yaml):
+"""
+
+
+def _usage() -> str:
+    lines = [f"  {name:<20} {spec.description}" for name, spec in parameters.SPECS.items()]
+    return USAGE + "\n".join(lines)
+
+
 def main(args=None) -> int:
+    argv = list(sys.argv if args is None else args)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in own or "--help" in own:
+        print(_usage())
+        return 0
     try:
         # Large clouds need a bigger shared-memory segment than Fast DDS's default (512 KB).
         os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / FASTDDS_PROFILE))

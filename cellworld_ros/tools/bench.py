@@ -25,10 +25,13 @@ import numpy as np
 
 from ..core import Simulation, World, build_world, load_element_table, load_scene, set_threads
 from ..core.jit import jit_parallel
+from ..ros.paths import config_dir, share_dir
 from . import bench_scenes
 
-ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "bench" / "results.json"
+ROOT = share_dir()  # the checkout, or share/cellworld_ros of an install
+IN_CHECKOUT = (ROOT / "setup.py").is_file()
+#: A checkout keeps its figures in the repository (and README's table); an install, here.
+RESULTS = ROOT / "bench" / "results.json" if IN_CHECKOUT else Path("cellworld_bench.json")
 README = ROOT / "README.md"
 TABLE_START, TABLE_END = "<!-- bench:start -->", "<!-- bench:end -->"
 RUNS = 3
@@ -121,7 +124,7 @@ def step_rows(sizes, table) -> list[dict]:
 
 def settled_rows(size, table) -> list[dict]:
     progress(f"building the rest scene at {size}^3 (settling the island's stone and sand)")
-    island = ROOT / "config" / "scenes" / "island.yaml"
+    island = config_dir() / "scenes" / "island.yaml"
     settled = bench_scenes.rest(size, table, island, progress)
     rows = []
     variants = {
@@ -151,8 +154,8 @@ def startup_rows() -> list[dict]:
     """Start-up to the first step of the island (core library), cold and warm JIT cache."""
     code = ("import time; t0 = time.perf_counter(); "
             "from cellworld_ros.core import *; "
-            f"t = load_element_table({str(ROOT / 'config/elements.yaml')!r}); "
-            f"s = Simulation(build_world(load_scene({str(ROOT / 'config/scenes/island.yaml')!r}), t), t); "
+            f"t = load_element_table({str(config_dir() / 'elements.yaml')!r}); "
+            f"s = Simulation(build_world(load_scene({str(config_dir() / 'scenes' / 'island.yaml')!r}), t), t); "
             "s.step(1); print(time.perf_counter() - t0)")
     rows = []
     with tempfile.TemporaryDirectory() as cache:
@@ -205,8 +208,8 @@ def node_rows(quick: bool) -> list[dict]:
 
         # live step rate against the library, with and without a 100 Hz client
         progress("live node step rate, with and without a 100 Hz service client")
-        table = load_element_table(ROOT / "config" / "elements.yaml")
-        island = load_scene(ROOT / "config" / "scenes" / "island.yaml")
+        table = load_element_table(config_dir() / "elements.yaml")
+        island = load_scene(config_dir() / "scenes" / "island.yaml")
         lib = Simulation(build_world(island, table), table)
         lib.step(20)
         start = time.perf_counter()
@@ -300,11 +303,10 @@ def cloud_row() -> dict:
 
     from ..ros import messages
     from ..ros.node import LATCHED
-    from ..ros.paths import config_dir
     progress("PointCloud2 of 1M voxels, built and published")
     os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                           str(config_dir() / "fastdds_large_messages.xml"))
-    table = load_element_table(ROOT / "config" / "elements.yaml")
+    table = load_element_table(config_dir() / "elements.yaml")
     world = World.fresh(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table.size)
     sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
@@ -363,7 +365,7 @@ def table_markdown(rows: list[dict]) -> str:
 
 
 def write_readme_table(rows: list[dict]) -> None:
-    text = README.read_text()
+    text = README.read_text() if README.is_file() else ""
     if TABLE_START not in text:
         return
     head, rest = text.split(TABLE_START, 1)
@@ -387,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
     groups = args.only or order
-    table = load_element_table(ROOT / "config" / "elements.yaml")
+    table = load_element_table(config_dir() / "elements.yaml")
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),

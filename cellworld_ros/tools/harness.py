@@ -7,6 +7,7 @@ The client spins a persistent executor in a background thread (``call_async`` pl
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,8 +22,22 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-ROOT = Path(__file__).resolve().parents[2]  # the checkout (tests and benchmarks run there)
-NODE = Path(sys.executable).parent / "cellworld_node"
+from ..ros.paths import share_dir
+
+ROOT = share_dir()  # the checkout (or share/cellworld_ros of an install): config/ is there
+
+
+def _node_command() -> list[str]:
+    """The node as a user starts it: the console script beside this Python (a venv, a prefix
+    install), else the one on PATH, else the module of the cellworld_ros imported here."""
+    beside = Path(sys.executable).parent / "cellworld_node"
+    if beside.is_file():
+        return [str(beside)]
+    on_path = shutil.which("cellworld_node")
+    return [on_path] if on_path else [sys.executable, "-m", "cellworld_ros.ros.node"]
+
+
+NODE_COMMAND = _node_command()
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -31,8 +46,9 @@ class NodeProcess:
     """``cellworld_node`` with the given parameters, in its own process."""
 
     def __init__(self, params: dict | None = None, params_file: Path | None = None,
-                 ready_timeout: float = 120.0, command: list[str] | None = None, env=None):
-        args = list(command or [str(NODE)]) + ["--ros-args"]
+                 ready_timeout: float = 120.0, command: list[str] | None = None, env=None,
+                 cwd: Path | None = None):
+        args = list(command or NODE_COMMAND) + ["--ros-args"]
         if params_file:
             args += ["--params-file", str(params_file)]
         for key, value in (params or {}).items():
@@ -40,7 +56,7 @@ class NodeProcess:
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cellworld-node-{os.getpid()}-{time.time_ns()}.log"
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=env or os.environ.copy())
+                                     env=env or os.environ.copy(), cwd=cwd)
         self._wait_ready(ready_timeout)
 
     def _wait_ready(self, timeout: float) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import String
 
-from cellworld_ros.tools.harness import NODE, ROOT, NodeProcess
+from cellworld_ros.tools.harness import NODE_COMMAND, ROOT, NodeProcess
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -29,7 +29,7 @@ def test_signal_during_stepping_exits_zero_without_traceback(sig):
 
 
 def run_node(*args, timeout=120):
-    return subprocess.run([str(NODE), "--ros-args", *args], capture_output=True, text=True,
+    return subprocess.run([*NODE_COMMAND, "--ros-args", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 
