@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import random
 import sys
@@ -14,9 +15,7 @@ import pytest
 # run's own, discovery on this machine only (set before any node starts).
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.randrange(10, 210)))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-try:
-    import rclpy  # noqa: F401  (the ROS 2 Jazzy wheels: Python 3.12 and the venv)
-except ImportError:
+if importlib.util.find_spec("rclpy") is None:  # the ROS 2 Jazzy wheels: Python 3.12, the venv
     pytest.exit(f"these tests need the project's venv (Python 3.12 with the ROS 2 wheels); "
                 f"{sys.executable} cannot import rclpy: run them with ./dev test", returncode=2)
 
