@@ -7,7 +7,7 @@ cellworld:
     step_period_s: 0.05
     start_paused: false
     points_rate_hz: 5.0
-    points_mode: all
+    points_mode: auto
     markers_rate_hz: 1.0
     markers_max_voxels: 300000
     max_edit_cells: 1000000

@@ -16,7 +16,9 @@ POINT_STEP = 20
 #: (name, byte offset, numpy dtype) of each field.
 FIELDS = (("x", 0, np.float32), ("y", 4, np.float32), ("z", 8, np.float32),
           ("rgb", 12, np.float32), ("element", 16, np.uint8))
-MODES = ("all", "surface")
+MODES = ("all", "surface", "auto")
+#: ``auto`` sends every voxel up to this many (a 20 MB cloud), only the exposed ones above it.
+AUTO_ALL_MAX_VOXELS = 1_000_000
 
 
 @jit_inline
@@ -73,7 +75,8 @@ def rgb_as_float(colors: np.ndarray) -> np.ndarray:
 
 def point_buffer(grid: np.ndarray, origin, voxel_size: float, colors: np.ndarray,
                  mode: str = "all") -> tuple[np.ndarray, int]:
-    """The packed points of every non-vacuum voxel (``mode='surface'``: every exposed one).
+    """The packed points of every non-vacuum voxel (``mode='surface'``: every exposed one;
+    ``auto``: all up to :data:`AUTO_ALL_MAX_VOXELS` voxels, else the exposed ones).
 
     Returns the buffer (uint8, ``count * POINT_STEP`` bytes) and the point count.
     """
@@ -84,6 +87,9 @@ def point_buffer(grid: np.ndarray, origin, voxel_size: float, colors: np.ndarray
     nx, ny, _ = grid.shape
     counts = np.empty(nx * ny, dtype=np.int64)
     _count_rows(grid, surface, counts)
+    if mode == "auto" and counts.sum() > AUTO_ALL_MAX_VOXELS:
+        surface = True
+        _count_rows(grid, surface, counts)
     starts = np.zeros_like(counts)
     np.cumsum(counts[:-1], out=starts[1:])
     total = int(counts.sum())

@@ -31,6 +31,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, Simulation, set_threads, threading_layer
+from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import messages, parameters, requests
 from .faults import STEPPING, Faults
@@ -363,9 +364,9 @@ class CellworldNode(Node):
     # -- parameters --------------------------------------------------------------------------
     def _validate_parameters(self, params) -> SetParametersResult:
         for p in params:
-            if p.name == "points_mode" and p.value not in ("all", "surface"):
-                return SetParametersResult(successful=False,
-                                           reason="points_mode must be 'all' or 'surface'")
+            if p.name == "points_mode" and p.value not in POINTS_MODES:
+                return SetParametersResult(
+                    successful=False, reason=f"points_mode must be one of {', '.join(POINTS_MODES)}")
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params) -> None:

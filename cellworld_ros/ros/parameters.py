@@ -56,8 +56,9 @@ SPECS: dict[str, Spec] = {
     "points_rate_hz": Spec(5.0, _P.PARAMETER_DOUBLE,
                            "at most this many ~/points a second (only when the world changed)",
                            low=0.0, high=1000.0),
-    "points_mode": Spec("all", _P.PARAMETER_STRING,
-                        "'all' voxels, or 'surface': those with an exposed face"),
+    "points_mode": Spec("auto", _P.PARAMETER_STRING,
+                        "'all' voxels, 'surface': those with an exposed face, or 'auto': all up "
+                        "to 1 000 000 voxels, surface above"),
     "markers_rate_hz": Spec(1.0, _P.PARAMETER_DOUBLE, "at most this many ~/markers a second",
                             low=0.0, high=100.0),
     "markers_max_voxels": Spec(300000, _P.PARAMETER_INTEGER,

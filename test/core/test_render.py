@@ -38,3 +38,14 @@ def test_isometric_picture_draws_a_voxel_in_its_colour_and_writes_a_png(tmp_path
     length = struct.unpack(">I", data[idat - 4:idat])[0]
     raw = zlib.decompress(data[idat + 4:idat + 4 + length])
     assert len(raw) == height * (1 + 3 * width)
+
+
+def test_auto_points_are_all_voxels_up_to_the_limit_then_the_surface(table, monkeypatch):
+    from cellworld_ros.render import cloud
+    grid = np.full((6, 6, 6), table.id_of("stone"), np.uint8)
+    surface = cloud.point_buffer(grid, (0, 0, 0), 1.0, table.colors, "surface")[1]
+    assert surface == 6**3 - 4**3
+    monkeypatch.setattr(cloud, "AUTO_ALL_MAX_VOXELS", 6**3)
+    assert cloud.point_buffer(grid, (0, 0, 0), 1.0, table.colors, "auto")[1] == 6**3
+    monkeypatch.setattr(cloud, "AUTO_ALL_MAX_VOXELS", 6**3 - 1)
+    assert cloud.point_buffer(grid, (0, 0, 0), 1.0, table.colors, "auto")[1] == surface
