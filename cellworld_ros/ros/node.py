@@ -399,6 +399,22 @@ def _usage() -> str:
     return USAGE + "\n".join(lines)
 
 
+def _spin(node: CellworldNode) -> None:
+    """Spin the node until shutdown on the executor its ``executor`` parameter names."""
+    if node.config.executor == "events":
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # Its spin() dispatches nothing in rclpy 7.1.6 (it never yields the GIL, so not even
+        # a timer runs); spin_once() works.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+
+
 def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
@@ -422,9 +438,7 @@ def main(args=None) -> int:
     try:
         node = CellworldNode()
         node.get_logger().info(f"ready in {time.perf_counter() - started:.2f} s")
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
+        _spin(node)
     except (ConfigError, DataNotFoundError) as exc:
         print(f"cellworld_node: bad configuration: {exc}", file=sys.stderr)
         code = 2

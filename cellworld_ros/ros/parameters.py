@@ -75,7 +75,11 @@ SPECS: dict[str, Spec] = {
                                low=1, high=10_000_000),
     "threads": Spec(0, _P.PARAMETER_INTEGER, "kernel threads; 0 = every core", read_only=True,
                     low=0, high=1024),
+    "executor": Spec("single_threaded", _P.PARAMETER_STRING,
+                     "the rclpy executor that spins the node: 'single_threaded' or 'events' "
+                     "(rclpy.experimental.EventsExecutor)", read_only=True),
 }
+EXECUTORS = ("single_threaded", "events")
 
 
 class ConfigError(Exception):
@@ -102,6 +106,7 @@ class NodeConfig:
     max_edit_cells: int
     max_steps_per_call: int
     threads: int
+    executor: str
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
@@ -152,6 +157,9 @@ def config_from_values(v: dict) -> NodeConfig:
     if v["points_mode"] not in POINTS_MODES:
         msg = f"parameter 'points_mode' must be one of {', '.join(POINTS_MODES)}, got {v['points_mode']!r}"
         raise ConfigError(msg)
+    if v["executor"] not in EXECUTORS:
+        msg = f"parameter 'executor' must be one of {', '.join(EXECUTORS)}, got {v['executor']!r}"
+        raise ConfigError(msg)
     if not v["frame_id"]:
         raise ConfigError("parameter 'frame_id' must not be empty")
     elements = Path(v["elements_file"]) if v["elements_file"] else config_dir() / "elements.yaml"
@@ -166,7 +174,7 @@ def config_from_values(v: dict) -> NodeConfig:
         points_mode=v["points_mode"], markers_rate_hz=v["markers_rate_hz"],
         markers_max_voxels=v["markers_max_voxels"], worlds_dir=worlds,
         max_edit_cells=v["max_edit_cells"], max_steps_per_call=v["max_steps_per_call"],
-        threads=v["threads"])
+        threads=v["threads"], executor=v["executor"])
 
 
 #: Parameters that may change while the node runs, and how each is checked.

@@ -244,25 +244,29 @@ def node_rows(quick: bool) -> list[dict]:
                                what=f"step rate while a client calls a service at 100 Hz, "
                                     f"node stepping {label}"))
 
-        # spawn round trips, paused and stepping
-        for scene, params in (("paused", {"start_paused": True}),
-                              ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
-            progress(f"spawn of a 1000-cell box, round trip, {scene}")
-            with NodeProcess({"scene": "island", **params}):
-                diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
-                times = []
-                for i in range(60 if quick else 200):
-                    element = "sand" if i % 2 else "water"
-                    start = time.perf_counter()
-                    reply = client.edit("/cellworld/spawn", box=[5.0, 5.0, 5.0, 5.95, 5.95, 5.95],
-                                        element=element, mode="replace")
-                    times.append(time.perf_counter() - start)
-                    assert reply.successful, reply.reason
-                msg = client.wait_for(diag, where=lambda d: True, timeout=10)
-                ms_step = float({kv.key: kv.value for kv in msg.status[0].values}["ms_per_step"])
-            rows.append(record("service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
-                               ms_per_step=ms_step if scene == "stepping" else None,
-                               what="spawn of a 1000-cell box, round trip from another process"))
+        # spawn round trips, paused and stepping, on each executor the node offers
+        for executor in ("single_threaded", "events"):
+            for scene, params in (("paused", {"start_paused": True}),
+                                  ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
+                progress(f"spawn of a 1000-cell box, round trip, {scene}, {executor} executor")
+                with NodeProcess({"scene": "island", "executor": executor, **params}):
+                    diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+                    times = []
+                    for i in range(60 if quick else 200):
+                        element = "sand" if i % 2 else "water"
+                        start = time.perf_counter()
+                        reply = client.edit("/cellworld/spawn",
+                                            box=[5.0, 5.0, 5.0, 5.95, 5.95, 5.95],
+                                            element=element, mode="replace")
+                        times.append(time.perf_counter() - start)
+                        assert reply.successful, reply.reason
+                    msg = client.wait_for(diag, where=lambda d: True, timeout=10)
+                    values = {kv.key: kv.value for kv in msg.status[0].values}
+                rows.append(record(
+                    "service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
+                    ms_per_step=float(values["ms_per_step"]) if scene == "stepping" else None,
+                    executor=executor,
+                    what="spawn of a 1000-cell box, round trip from another process"))
 
         # memory of a 256^3 island, whole node, full cloud to a subscriber
         progress("resident memory of a 256^3 island node with its full cloud")
