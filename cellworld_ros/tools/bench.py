@@ -172,6 +172,113 @@ def startup_rows() -> list[dict]:
     return rows
 
 
+# -- load and soak --------------------------------------------------------------------------
+
+_EDITOR = """
+import random, sys, time
+from cellworld_ros.tools.harness import Client
+seconds, seed = float(sys.argv[1]), int(sys.argv[2])
+rng = random.Random(seed)
+calls = refused = unanswered = 0
+with Client(f"soak_client_{seed}") as client:
+    client.edit("/cellworld/remove", cells=[0, 0, 0])  # discovery before the clock starts
+    print("ready", flush=True)
+    sys.stdin.readline()
+    deadline = time.time() + seconds
+    while time.time() < deadline:
+        x, y = rng.uniform(0.5, 11.5), rng.uniform(0.5, 11.5)
+        box = [x, y, 3.0, x + 0.6, y + 0.6, 3.6]
+        try:
+            if rng.random() < 0.5:
+                reply = client.edit("/cellworld/spawn", box=box, element=rng.choice(["sand", "water"]))
+            else:
+                reply = client.edit("/cellworld/remove", box=box)
+            calls += 1
+            refused += not reply.successful
+        except TimeoutError:
+            unanswered += 1
+print(calls, refused, unanswered, flush=True)
+"""
+
+
+def _rss_mb(pid: int) -> float:
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(next(l for l in status.splitlines() if l.startswith("VmRSS")).split()[1]) / 1024
+
+
+def soak_rows(quick: bool) -> list[dict]:
+    """Four clients editing flat out while the node steps; the node flat out for minutes with a
+    cloud subscriber (memory growth)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import PointCloud2
+
+    from .harness import Client, NodeProcess
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    seconds = 10.0 if quick else 60.0
+    rows = []
+    rate_hz = 200.0
+    progress(f"soak: four clients calling spawn and remove flat out for {seconds:.0f} s, "
+             f"node stepping the island at {rate_hz:.0f} Hz")
+    with Client("cellworld_bench_soak") as client, \
+            NodeProcess({"scene": "island", "step_rate_hz": rate_hz}) as node:
+        diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+
+        def values(after: int) -> dict:
+            msg = client.wait_for(diag, count=after, timeout=30)[-1]
+            return {kv.key: kv.value for kv in msg.status[0].values}
+        time.sleep(3)
+        before_rate = float(values(len(diag) + 2)["step_rate_hz"])
+        before_mb = _rss_mb(node.proc.pid)
+        editors = [subprocess.Popen([sys.executable, "-c", _EDITOR, str(seconds), str(i)],
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                   for i in range(4)]
+        for editor in editors:
+            assert editor.stdout.readline().strip() == "ready"
+        for editor in editors:
+            editor.stdin.write("go\n")
+            editor.stdin.flush()
+        time.sleep(seconds / 2)
+        during_rate = float(values(len(diag) + 2)["step_rate_hz"])
+        totals = [0, 0, 0]
+        for editor in editors:
+            out, _ = editor.communicate(timeout=seconds + 60)
+            totals = [a + int(b) for a, b in zip(totals, out.split()[-3:])]
+        time.sleep(3)
+        after = values(len(diag) + 2)
+        after_mb = _rss_mb(node.proc.pid)
+    rows.append(record("soak", 128, "island_4_editors", 2, steps_per_s=during_rate,
+                       idle_steps_per_s=before_rate,
+                       step_rate_ratio=round(during_rate / before_rate, 3), calls=totals[0],
+                       refusals=totals[1], unanswered=totals[2],
+                       ledger_balanced=after["ledger_balanced"] == "True",
+                       mb_before=round(before_mb, 1), mb_after=round(after_mb, 1),
+                       seconds=seconds, what=f"four clients calling spawn/remove flat out, "
+                                             f"node stepping at {rate_hz:.0f} Hz"))
+
+    minutes = 1.5 if quick else 10.0
+    progress(f"soak: node stepping flat out for {minutes} min with a cloud subscriber")
+    with Client("cellworld_bench_soak_cloud") as client, \
+            NodeProcess({"scene": "island", "step_rate_hz": 5000.0}) as node:
+        clouds = client.collect("/cellworld/points", PointCloud2, qos=QoSProfile(depth=1),
+                                raw=True)
+        start = time.time()
+        samples = []
+        while time.time() - start < minutes * 60:
+            time.sleep(5)
+            samples.append((time.time() - start, _rss_mb(node.proc.pid)))
+            clouds.clear()  # keep the subscriber's own memory flat
+    at_one = next(mb for t, mb in samples if t >= 60)
+    final = samples[-1][1]
+    rows.append(record("soak", 128, "island_cloud_subscriber", 2, minutes=minutes,
+                       mb_at_1_min=round(at_one, 1), mb=round(final, 1),
+                       growth_percent=round(100 * (final / at_one - 1), 2),
+                       what="resident memory of the node stepping flat out with a cloud "
+                            "subscriber, growth after the first minute"))
+    return rows
+
+
 # -- the node -------------------------------------------------------------------------------
 
 def node_rows(quick: bool) -> list[dict]:
@@ -339,29 +446,41 @@ def cloud_row() -> dict:
 
 # -- output ---------------------------------------------------------------------------------
 
+#: The targets of docs/performance.md, by (bench, size, scene, threads).
+TARGETS = {
+    ("step", 128, "storm", 2): ">= 600 steps/s", ("step", 256, "storm", 2): ">= 100 steps/s",
+    ("step", 256, "rest", 2): ">= 1000 steps/s", ("step", 512, "local_storm", 2): ">= 200 steps/s",
+    ("camera", 128, "rest", 2): ">= 60 frames/s", ("camera", 128, "changing", 2): ">= 30 frames/s",
+    ("cloud", 128, "full", 2): "<= 15 ms", ("startup", 128, "warm", 2): "<= 3000 ms",
+    ("startup", 128, "cold", 2): "<= 30000 ms", ("memory", 256, "island", 2): "<= 700 MB",
+    ("memory", 256, "island_camera", 2): "<= 800 MB", ("memory", 512, "island", 2): "<= 1500 MB",
+    ("service", 128, "paused", 2): "<= 2 ms", ("service", 128, "stepping", 2): "<= step + 2 ms",
+    ("service", 128, "island_100hz_load", 2): "<= 5 % slower",
+    ("soak", 128, "island_4_editors", 2): "ratio >= 0.9, memory within 5 %",
+    ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
+}
+#: Figure keys, in the order a row's main figure is picked; units as the table writes them.
+FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB"}
+_NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
+
+
 def table_markdown(rows: list[dict]) -> str:
     m = rows[0]["machine"] if rows else machine()
     lines = [f"Measured by `./dev bench` on {m['cores']} cores ({m['cpu']}), "
-             f"{rows[0]['date'] if rows else ''}; target from `performance.md` in brackets.", "",
+             f"{rows[0]['date'] if rows else ''}; target from "
+             f"[docs/performance.md](docs/performance.md) in brackets.", "",
              "| bench | size | scene | threads | figure | more |", "|---|---|---|---|---|---|"]
-    targets = {("step", 128, "storm", 2): ">= 300 steps/s", ("step", 256, "storm", 2): ">= 40 steps/s",
-               ("step", 256, "rest", 2): ">= 1000 steps/s", ("cloud", 128, "full", 2): "<= 15 ms",
-               ("startup", 128, "warm", 2): "<= 3000 ms", ("startup", 128, "cold", 2): "<= 30000 ms",
-               ("memory", 256, "island", 2): "<= 700 MB", ("service", 128, "paused", 2): "<= 2 ms",
-               ("service", 128, "stepping", 2): "<= step + 2 ms",
-               ("service", 128, "island_100hz_load", 2): "<= 5 % slower"}
     for r in rows:
-        for unit in ("steps_per_s", "ms", "mb"):
-            if r.get(unit) is not None:
-                figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
-                break
+        key = next((k for k in FIGURES if r.get(k) is not None), None)
+        figure = f"{r[key]} {FIGURES[key]}" if key else ""
         extra = []
-        for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
-                    "slowdown_percent", "voxels", "delivered", "ms_per_step", "what"):
-            if r.get(key) is not None:
-                value = f"{r[key] / 1e6:.0f} M" if key == "cell_updates_per_s_per_core" else r[key]
-                extra.append(f"{key}: {value}")
-        target = targets.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        for name, value in r.items():
+            if name in _NOT_EXTRA or name == key or value is None:
+                continue
+            if name.startswith("cell_updates"):
+                value = f"{value / 1e6:.0f} M"
+            extra.append(f"{name}: {value}")
+        target = TARGETS.get((r["bench"], r["size"], r["scene"], r["threads"]))
         figure += f" [{target}]" if target else ""
         lines.append(f"| {r['bench']} | {r['size']} | {r['scene']} | {r['threads']} | {figure} | "
                      f"{'; '.join(extra)} |")
@@ -381,14 +500,15 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node"], action="append",
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak"],
+                        action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node"]
+    order = ["step", "settled", "startup", "node", "soak"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -397,8 +517,9 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
-               "startup": startup_rows, "node": lambda: node_rows(args.quick)}
-    for group in ("step", "settled", "startup", "node"):
+               "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "soak": lambda: soak_rows(args.quick)}
+    for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
     if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
