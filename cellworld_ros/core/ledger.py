@@ -52,12 +52,18 @@ class Ledger:
 
     def balanced(self, grid: np.ndarray) -> bool:
         """Whether the ledger matches the grid, element by element (vacuum excluded)."""
-        current = count_elements(grid, self.initial.size)
+        return self.matches(count_elements(grid, self.initial.size))
+
+    def matches(self, current: np.ndarray) -> bool:
+        """Whether the ledger matches ``current`` (the grid's counts by id; vacuum excluded)."""
         return bool(np.array_equal(current[1:], self.expected()[1:]))
 
-    def as_dict(self, names: dict[int, str], grid: np.ndarray | None = None) -> dict:
-        """Per element name: the five terms (and ``current`` when the grid is given)."""
-        current = count_elements(grid, self.initial.size) if grid is not None else None
+    def as_dict(self, names: dict[int, str], grid: np.ndarray | None = None,
+                current: np.ndarray | None = None) -> dict:
+        """Per element name: the five terms (and ``current`` when the grid or its counts are
+        given)."""
+        if current is None and grid is not None:
+            current = count_elements(grid, self.initial.size)
         out = {}
         for element_id, name in sorted(names.items()):
             if element_id == 0:

@@ -121,7 +121,10 @@ def scene_from_dict(document: Any, name: str, text: str = "", source: str = "<me
 def build_world(scene: Scene, table: ElementTable, size: tuple[int, int, int] | None = None,
                 voxel_size: float | None = None, origin: tuple[float, float, float] | None = None,
                 seed: int | None = None) -> World:
-    """The scene's initial world; explicit arguments override the scene's own values."""
+    """The scene's initial world; explicit arguments override the scene's own values.
+
+    Each fill is applied slab by slab (one x-plane at a time) on the cells it can touch, so a
+    512³ world needs no temporary array of the whole grid's size."""
     shape = tuple(int(n) for n in (size or scene.size))
     grid = np.zeros(shape, dtype=np.uint8)
     for index, fill in enumerate(scene.fills):
@@ -132,30 +135,37 @@ def build_world(scene: Scene, table: ElementTable, size: tuple[int, int, int] | 
             msg = f"scene {scene.name!r}: fills[{index}]: {exc.args[0]}"
             raise SceneError(msg) from None
         try:
-            mask = _FILL_MASKS[kind](grid, body)
+            slabs = _FILL_SLABS[kind](grid, body)
+            only_vacuum = body.get("mode", "fill") == "fill"
+            for i, (ys, zs), mask in slabs:
+                region = grid[i, ys, zs]
+                if only_vacuum:
+                    mask &= region == 0
+                region[mask] = element
         except (TypeError, ValueError, KeyError) as exc:
             msg = f"scene {scene.name!r}: fills[{index}] ({kind}): invalid values: {exc}"
             raise SceneError(msg) from None
-        if body.get("mode", "fill") == "fill":
-            mask &= grid == 0
-        grid[mask] = element
     return World.fresh(grid, table.size,
                        voxel_size=voxel_size if voxel_size is not None else scene.voxel_size,
                        origin=origin if origin is not None else scene.origin,
                        seed=seed if seed is not None else scene.seed)
 
 
-def _centres(grid: np.ndarray) -> list[np.ndarray]:
-    """Cell centres as fractions of the world, per axis, broadcastable."""
-    nx, ny, nz = grid.shape
-    return [((np.arange(n) + 0.5) / n).reshape(shape)
-            for n, shape in ((nx, (-1, 1, 1)), (ny, (1, -1, 1)), (nz, (1, 1, -1)))]
+def _centres(n: int) -> np.ndarray:
+    """Cell centres along an axis of ``n`` cells, as fractions of the world."""
+    return (np.arange(n) + 0.5) / n
 
 
-def _terrain(grid: np.ndarray, body: dict) -> np.ndarray:
+def _span(selected: np.ndarray) -> slice:
+    """The cells [first, last] selected along an axis (an empty slice if none)."""
+    hits = np.nonzero(selected)[0]
+    return slice(int(hits[0]), int(hits[-1]) + 1) if hits.size else slice(0, 0)
+
+
+def _terrain(grid: np.ndarray, body: dict):
+    """Columns from ``base`` to the height map (``on_top``: measured from each column's top)."""
     nx, ny, nz = grid.shape
-    x, y, z = _centres(grid)
-    x2, y2 = x[:, :, 0], y[:, :, 0]
+    x2, y2 = _centres(nx)[:, None], _centres(ny)[None, :]
     height = np.full((nx, ny), float(body.get("base", 0.0)))
     peak, radius = float(body.get("peak", 0.0)), float(body.get("radius", 0.5))
     if peak:
@@ -169,34 +179,41 @@ def _terrain(grid: np.ndarray, body: dict) -> np.ndarray:
             along = x2 * np.cos(angle) + y2 * np.sin(angle)
             height += noise / NOISE_WAVES * np.sin(2 * np.pi * along / wavelength + phase)
     top = np.round(height * nz).astype(np.int64)
-    if body.get("on_top", False):
-        occupied = grid != 0
-        ground = np.where(occupied.any(axis=2), nz - np.argmax(occupied[:, :, ::-1], axis=2), 0)
-        top = ground + np.maximum(top, 0)
-        base = ground
-    else:
-        base = np.zeros_like(top)
-    k = np.arange(nz).reshape(1, 1, -1)
-    return (k >= base[:, :, None]) & (k < top[:, :, None])
+    on_top = body.get("on_top", False)
+    k = np.arange(nz).reshape(1, -1)
+    everything = (slice(None), slice(None))
+    for i in range(nx):
+        base = np.zeros(ny, dtype=np.int64)
+        column_top = top[i]
+        if on_top:
+            occupied = grid[i] != 0
+            base = np.where(occupied.any(axis=1), nz - np.argmax(occupied[:, ::-1], axis=1), 0)
+            column_top = base + np.maximum(column_top, 0)
+        yield i, everything, (k >= base[:, None]) & (k < column_top[:, None])
 
 
-def _box(grid: np.ndarray, body: dict) -> np.ndarray:
-    x, y, z = _centres(grid)
+def _box(grid: np.ndarray, body: dict):
+    """Cells whose centre lies in [min, max] (fractions, inclusive)."""
     lo, hi = (np.asarray(body[key], dtype=float) for key in ("min", "max"))
     if lo.shape != (3,) or hi.shape != (3,):
         raise ValueError("min and max need three fractions each")
-    return ((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
-            & (z >= lo[2]) & (z <= hi[2]))
+    xs, ys, zs = (_span((c >= lo[a]) & (c <= hi[a]))
+                  for a, c in enumerate(_centres(n) for n in grid.shape))
+    for i in range(grid.shape[0])[xs]:
+        yield i, (ys, zs), np.ones((ys.stop - ys.start, zs.stop - zs.start), dtype=bool)
 
 
-def _sphere(grid: np.ndarray, body: dict) -> np.ndarray:
+def _sphere(grid: np.ndarray, body: dict):
+    """Cells whose centre lies within ``radius`` (a fraction of x) of ``centre``."""
     nx, ny, nz = grid.shape
-    x, y, z = _centres(grid)
     c = np.asarray(body["centre"], dtype=float)
     if c.shape != (3,):
         raise ValueError("centre needs three fractions")
     r = float(body["radius"]) * nx  # in cells
-    return ((x - c[0]) * nx) ** 2 + ((y - c[1]) * ny) ** 2 + ((z - c[2]) * nz) ** 2 <= r * r
+    dx2, dy2, dz2 = (((_centres(n) - c[a]) * n) ** 2 for a, n in enumerate(grid.shape))
+    xs, ys, zs = (_span(d2 <= r * r) for d2 in (dx2, dy2, dz2))
+    for i in range(nx)[xs]:
+        yield i, (ys, zs), dx2[i] + dy2[ys, None] + dz2[None, zs] <= r * r
 
 
-_FILL_MASKS = {"terrain": _terrain, "box": _box, "sphere": _sphere}
+_FILL_SLABS = {"terrain": _terrain, "box": _box, "sphere": _sphere}

@@ -39,7 +39,7 @@ from .outputs import Outputs
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
-from .views import MarkerCap, ViewThread
+from .views import MarkerCap, ViewThread, WorldCopy
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -78,6 +78,7 @@ class CellworldNode(Node):
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
         self._marker_cap = MarkerCap()
+        self._view_copy = WorldCopy()  # what view jobs build from, off the world's lock
 
         self.outputs = Outputs(self)
         self.outputs.add("world_info", String, "~/world_info", LATCHED)
@@ -227,12 +228,11 @@ class CellworldNode(Node):
     def _publish_points(self, force: bool = False) -> None:
         if not self._due("points", force):
             return
-        with self.served.lock:  # a copy: the view thread builds while the world steps on
-            self._published["points"] = self.served.version
-            world = self.served.state.copy()
+        self._published["points"] = self.served.version
         config, table = self.config, self.served.table
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             self.outputs.publish("points", messages.point_cloud(
                 world, table, config.frame_id, config.step_period_s, config.points_mode))
         self._in_background("points", job, force)
@@ -246,7 +246,6 @@ class CellworldNode(Node):
             total = int(self.served.simulation.counts()[1:].sum())
             stamp = self._stamp()
             decision = self._marker_cap.decide(total, cap)
-            world = self.served.state.copy() if decision == "publish" else None
         if decision == "skip":
             return
         if decision == "delete":
@@ -259,10 +258,12 @@ class CellworldNode(Node):
         table, frame_id = self.served.table, self.config.frame_id
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             centres = centres_by_element(world.grid, world.origin, world.voxel_size,
                                          [e.id for e in table.elements if e.id])
             self.outputs.publish("markers", messages.element_markers(
-                centres, table, frame_id, stamp, world.voxel_size))
+                centres, table, frame_id, messages.sim_time(world.step, self.config.step_period_s),
+                world.voxel_size))
         self._in_background("markers", job, force)
 
     def destroy_node(self) -> None:

@@ -193,9 +193,9 @@ class ServedWorld:
         """Step, counts, ledger and hash: what ``/diagnostics`` says."""
         with self.lock:
             world = self.simulation.world
-            counts = self.simulation.counts()
-            ledger = world.ledger.as_dict(self.table.names, world.grid)
-            balanced = self.simulation.balanced()
+            counts = self.simulation.counts()  # one pass over the grid for counts and ledger
+            ledger = world.ledger.as_dict(self.table.names, current=counts)
+            balanced = world.ledger.matches(counts)
             digest = self.simulation.state_hash()
             step = world.step
         return {"step": step, "counts": counts, "ledger": ledger, "balanced": balanced,

@@ -8,9 +8,13 @@ whose job raises is stopped (see :mod:`faults`). :class:`MarkerCap` is the marke
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 
+import numpy as np
+
+from ..core import World
 from .faults import Faults
 
 
@@ -42,6 +46,26 @@ class ViewThread:
 
     def shutdown(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class WorldCopy:
+    """One reusable copy of the served world for view jobs: a job refreshes it under the
+    world's lock, then builds from it while the world steps on. One grid's worth of memory
+    however many views there are, and no allocation per frame (a 512³ grid is 134 MB)."""
+
+    def __init__(self) -> None:
+        self._grid: np.ndarray | None = None
+        self._lock = threading.Lock()
+
+    def take(self, served) -> World:
+        """The served world now; valid until the next ``take`` (view jobs run one at a time)."""
+        with self._lock, served.lock:
+            state = served.state
+            if self._grid is None or self._grid.shape != state.grid.shape:
+                self._grid = np.empty_like(state.grid)
+            np.copyto(self._grid, state.grid)
+            return World(self._grid, state.voxel_size, state.origin, state.seed, state.step,
+                         state.offsets, state.ledger.copy())
 
 
 class MarkerCap:

@@ -1,6 +1,6 @@
 """The benchmark command: ``./dev bench`` (console script ``cellworld_bench``).
 
-Times the core library on the fixed scenes of performance.md with 1 and 2 threads, the node's
+Times the core library on the fixed scenes of docs/performance.md with 1 and 2 threads, the node's
 own figures (cloud, start-up, live step rate, memory, service round trips), writes
 ``bench/results.json`` and the table in README.md. Progress goes to stderr; a full run takes a
 few minutes on the 2-core machine.

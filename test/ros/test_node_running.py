@@ -40,18 +40,16 @@ def test_services_answer_while_stepping_under_a_100_hz_client(client):
     with NodeProcess({"scene": "island", "step_rate_hz": 200.0}) as node:
         diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
         client.wait_for(diag)
-        answered = 0
-        started = time.time()
-        while time.time() - started < 4.0:
+        step_before = int({kv.key: kv.value for kv in diag[-1].status[0].values}["step"])
+        for _ in range(100):  # 200 calls at up to 100 Hz: every one answered
             reply = client.call("/cellworld/list_worlds", Trigger, timeout=5)
             assert reply.success
-            client.edit("/cellworld/step_simulation", steps=1)  # refused (running), answered
-            answered += 2
+            refused = client.edit("/cellworld/step_simulation", steps=1)
+            assert not refused.successful and "running" in refused.reason
             time.sleep(0.01)
-        assert answered > 200
-        last = client.wait_for(diag, where=lambda d: time.time() - started > 4.5)
+        last = client.wait_for(diag, count=len(diag) + 1, timeout=10)[-1]  # one sent after
         values = {kv.key: kv.value for kv in last.status[0].values}
-        assert int(values["step"]) > 100 and values["ledger_balanced"] == "True"
+        assert int(values["step"]) > step_before + 100 and values["ledger_balanced"] == "True"
         assert node.proc.poll() is None
 
 
@@ -60,7 +58,7 @@ def test_a_million_voxel_cloud_arrives_intact_in_another_process(client, reliabi
     scene = tmp_path / "full.yaml"
     scene.write_text("size: [128, 128, 64]\nvoxel_size: 0.05\nseed: 1\nfills:\n"
                      "  - box: {element: stone, min: [0, 0, 0], max: [1, 1, 1]}\n")
-    with NodeProcess({"scene": str(scene), "step_rate_hz": 10.0, "points_rate_hz": 5.0,
+    with NodeProcess({"scene": str(scene), "step_rate_hz": 10.0, "points_rate_hz": 5.0, "points_mode": "all",
                       "markers_max_voxels": 0}) as node:
         qos = QoSProfile(depth=5, reliability=reliability)
         clouds = client.collect("/cellworld/points", PointCloud2, qos=qos, raw=True)
