@@ -54,8 +54,9 @@ class Reference:
         for index, r in enumerate(table.reactions):
             a, b = (by_name[n] for n in r.reactants)
             c, d = (by_name[n] for n in r.products)
-            self.reactions[(a, b)] = (c, d, index)
             self.reactions[(b, a)] = (d, c, index)
+            self.reactions[(a, b)] = (c, d, index)  # for a + a, the moving cell becomes c
+        self.reaction_count = len(table.reactions)
 
     def outcome(self, mover, target):
         """'move', ('react', c, d, index), 'swap' or None, in the order rules.md tries them."""
@@ -70,7 +71,7 @@ class Reference:
             return "swap"
         return None
 
-    def candidates(self, rule, local, perms):
+    def candidates(self, rule, local, perms, scatter):
         x, y, z = local
         flip = lambda dx, dy, dz: (x ^ dx, y ^ dy, z ^ dz)  # noqa: E731
         if rule == "gravity":
@@ -81,17 +82,19 @@ class Reference:
         if rule == "flow":
             across = [(1, 0), (0, 1), (1, 1)]
             return [flip(*across[m], 0) for m in permutation(perms[1])]
-        # unbound: the opposite corner, then the two-axis flips, then the one-axis flips
+        # unbound: scatter's cell if the block scatters, the opposite corner, then the two-axis
+        # flips, then the one-axis flips
         two = [(1, 1, 0), (1, 0, 1), (0, 1, 1)]
         one = [(1, 0, 0), (0, 1, 0), (0, 0, 1)]
-        return ([flip(1, 1, 1)] + [flip(*two[m]) for m in permutation(perms[2])]
+        first = [flip(*scatter)] if scatter else []
+        return (first + [flip(1, 1, 1)] + [flip(*two[m]) for m in permutation(perms[2])]
                 + [flip(*one[m]) for m in permutation(perms[3])])
 
     def step(self, grid: np.ndarray, seed: int, step: int, offsets) -> tuple[np.ndarray, list]:
         """One step; returns the new grid and the reaction firing counts."""
         grid = grid.copy()
         shape = grid.shape
-        fired = [0] * max(len(self.reactions) // 2, 1)
+        fired = [0] * max(self.reaction_count, 1)
         ox, oy, oz = offsets
         nb = [(n + o + 1) // 2 for n, o in zip(shape, offsets)]
         for bx in range(nb[0]):
@@ -112,6 +115,12 @@ class Reference:
                     cells[(lx, ly, lz)] = int(grid[p]) if inside else WALL
         code = (r >> 8) % 1296
         perms = [code % 6, code // 6 % 6, code // 36 % 6, code // 216]
+        # scatter: one block in eight (bits 48-50 of r zero); the cell it offers is the flip
+        # 1..7 given by the next 12 bits modulo 7 (x in bit 0, y in bit 1, z in bit 2)
+        scatter = None
+        if (r >> 48) % 8 == 0:
+            flip = 1 + (r >> 51) % 4096 % 7
+            scatter = (flip & 1, flip >> 1 & 1, flip >> 2)
         square = [(0, 0), (1, 0), (1, 1), (0, 1)]  # round the square
         used = set()
         for layer, shift in ((1, 0), (0, 3)):
@@ -122,16 +131,16 @@ class Reference:
                 mover = (lx, ly, layer)
                 if mover in used or cells[mover] in (0, WALL):
                     continue
-                self._turn(cells, mover, used, perms, fired)
+                self._turn(cells, mover, used, perms, scatter, fired)
         for (lx, ly, lz), value in cells.items():
             p = (base[0] + lx, base[1] + ly, base[2] + lz)
             if value != WALL:
                 grid[p] = value
 
-    def _turn(self, cells, mover, used, perms, fired):
+    def _turn(self, cells, mover, used, perms, scatter, fired):
         a = cells[mover]
         for rule in self.elements[a].rules:
-            for target in self.candidates(rule, mover, perms):
+            for target in self.candidates(rule, mover, perms, scatter):
                 if target in used:
                     continue
                 result = self.outcome(a, cells[target])

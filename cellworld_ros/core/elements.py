@@ -268,7 +268,10 @@ def _compile(table: ElementTable) -> None:
     for index, reaction in enumerate(table.reactions):
         a, b = (by_name[n].id for n in reaction.reactants)
         c, d = (by_name[n].id for n in reaction.products)
-        for mover, target, pm, pt in ((a, b, c, d), (b, a, d, c)):
+        # a + b -> c + d: the cell that held a becomes c, whichever moved; for a + a the
+        # moving cell becomes c (so the pair is entered once)
+        sides = ((a, b, c, d),) if a == b else ((a, b, c, d), (b, a, d, c))
+        for mover, target, pm, pt in sides:
             action[mover, target] = REACT
             product_mover[mover, target] = pm
             product_target[mover, target] = pt

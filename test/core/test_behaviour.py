@@ -91,24 +91,40 @@ def test_liquid_poured_into_a_basin_levels_out(table, liquid):
     assert h.max() - h.min() <= 1, f"surface heights {np.unique(h)}"
 
 
-def test_steam_released_in_a_corner_spreads_through_a_closed_box(table):
-    n = 12
-    grid = np.zeros((n, n, n), np.uint8)
-    grid[:3, :3, :3] = STEAM
+def spread_and_octants(grid, element):
+    """Positional spread per axis (std of the element's cell positions) relative to that of a
+    uniform fill of the box, and each octant's count relative to its fair share."""
+    shape = np.array(grid.shape)
+    p = np.argwhere(grid == element) + 0.5
+    spread = p.std(axis=0) / (shape / np.sqrt(12))
+    octant = (p >= shape / 2) @ np.array([1, 2, 4])
+    return spread, np.bincount(octant, minlength=8) / (len(p) / 8)
+
+
+@pytest.mark.parametrize("shape, steps, every", [
+    ((128, 128, 64), 2000, 100),  # a large world
+    ((24, 24, 24), 1000, 25),     # a small closed box
+])
+def test_steam_released_in_a_corner_spreads_through_the_box(table, shape, steps, every):
+    # judged at one instant, not over time: a clump that wanders through every octant fails
+    grid = np.zeros(shape, np.uint8)
+    grid[:10, :10, :10] = STEAM  # 1000 voxels: chance alone cannot fail a uniform fill
     sim = make_sim(grid, table, seed=5)
-    visited = grid == STEAM
-    h = n // 2
-    per_octant = np.zeros(8)
-    for step in range(3000):
-        sim.step()
-        steam = sim.world.grid == STEAM
-        visited |= steam
-        if step >= 2000:
-            per_octant += steam.reshape(2, h, 2, h, 2, h).sum(axis=(1, 3, 5)).ravel()
-    assert visited.mean() > 0.95, f"steam reached only {visited.mean():.0%} of the box"
-    share = per_octant / per_octant.sum()
-    assert share.min() > 0.125 / 2, f"steam spread unevenly over the octants: {share.round(3)}"
-    assert (sim.world.grid == STEAM).sum() == 27
+    spreads = [spread_and_octants(sim.world.grid, STEAM)[0]]
+    for _ in range(steps // every):
+        sim.step(every)
+        spreads.append(spread_and_octants(sim.world.grid, STEAM)[0])
+    spreads = np.array(spreads)
+    uniform = np.all(np.abs(spreads - 1) <= 0.1, axis=1)
+    assert uniform.any(), f"the spread never matched a uniform fill: {spreads[-1].round(2)}"
+    reached = int(np.argmax(uniform))
+    rising = spreads[:reached + 1].mean(axis=1)
+    assert reached > 0 and np.all(rising[1:] >= np.maximum.accumulate(rising)[:-1] - 0.05), \
+        f"the spread grows with time until it matches a uniform fill: {rising.round(2)}"
+    spread, share = spread_and_octants(sim.world.grid, STEAM)
+    assert np.all(np.abs(spread - 1) <= 0.1), f"spread at the end {spread.round(2)} of uniform"
+    assert share.min() >= 0.5, f"an octant holds less than half its fair share: {share.round(2)}"
+    assert (sim.world.grid == STEAM).sum() == 1000
 
 
 def test_steam_flies_in_straight_runs(table):

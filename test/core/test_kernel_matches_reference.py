@@ -3,9 +3,20 @@
 import numpy as np
 import pytest
 
-from cellworld_ros.core import next_offsets
+from cellworld_ros.core import element_table_from_dict, next_offsets
 from naive_ca import Reference, next_offsets as reference_offsets
-from conftest import make_sim, random_grid
+from conftest import ELEMENTS, make_sim, random_grid
+
+
+@pytest.fixture(scope="module")
+def self_table():
+    """The default table plus self-reactions (``a + a``), whose products differ, so that which
+    cell becomes which shows: the moving cell becomes the first product."""
+    import yaml
+    document = yaml.safe_load(ELEMENTS.read_text())
+    document["reactions"] += [{"reactants": ["steam", "steam"], "products": ["water", "stone"]},
+                              {"reactants": ["sand", "sand"], "products": ["stone", "lava"]}]
+    return element_table_from_dict(document, source="self-reaction table")
 
 
 @pytest.mark.parametrize("shape, fill, seed", [
@@ -16,11 +27,30 @@ from conftest import make_sim, random_grid
     ((8, 8, 8), 0.95, 5),  # crowded: displacement and reactions everywhere
 ])
 def test_kernel_equals_reference_every_step(table, shape, fill, seed):
+    assert_equals_reference_every_step(table, shape, fill, seed)
+
+
+@pytest.mark.parametrize("shape, fill, seed", [((6, 6, 6), 0.5, 21), ((5, 7, 9), 0.8, 22)])
+def test_self_reactions_equal_reference(self_table, shape, fill, seed):
+    assert_equals_reference_every_step(self_table, shape, fill, seed)
+
+
+def test_self_reaction_turns_the_moving_cell_into_the_first_product(self_table):
+    # sand falls onto sand (sand + sand -> stone + lava): the falling cell becomes stone
+    grid = np.zeros((2, 2, 2), np.uint8)
+    grid[0, 0] = self_table.id_of("sand")
+    sim = make_sim(grid, self_table, seed=3)
+    sim.step()
+    assert sim.world.grid[0, 0, 1] == self_table.id_of("stone")
+    assert sim.world.grid[0, 0, 0] == self_table.id_of("lava")
+
+
+def assert_equals_reference_every_step(table, shape, fill, seed, steps=60):
     reference = Reference(table)
     sim = make_sim(random_grid(shape, table, fill, seed), table, seed=seed)
     grid = sim.world.grid.copy()
     offsets, fired_total = (0, 0, 0), np.zeros(len(table.reactions), np.int64)
-    for step in range(60):
+    for step in range(steps):
         assert sim.world.offsets == offsets
         grid, fired = reference.step(grid, seed, step, offsets)
         fired_total += fired

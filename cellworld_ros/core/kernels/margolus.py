@@ -10,7 +10,11 @@ gives 64 bits; ``r = bits >> 1`` fixes (bit layout shared with the reference in 
   the four cells go round the square (Gray code order of ``lx + 2*ly``) from start ``r & 3``
   (top; ``(r >> 3) & 3`` bottom), backwards when bit 2 (bottom: bit 5) is set;
 - the order of equivalent candidates: ``(r >> 8) % 1296`` holds four base-6 digits, the
-  permutations of Slide, Flow and Unbound's two-axis and one-axis tiers.
+  permutations of Slide, Flow and Unbound's two-axis and one-axis tiers;
+- scatter (Unbound): when ``(r >> SCATTER_SHIFT) & 7`` is 0 (probability 1/8), every gas voxel
+  of the block first tries the cell ``c ^ m``, ``m = 1 + ((r >> SCATTER_SHIFT + 3) & 0xFFF) % 7``,
+  then its usual list. Without it every gas voxel reverses on the same (global) steps and a
+  puff of steam flies as one rigid clump.
 They only order candidates: whether a block can change does not depend on them, so a block that
 cannot change is skipped exactly (the settled-tile cache below).
 
@@ -29,6 +33,8 @@ from ..rng import keyed_bits
 
 NOTHING, MOVE, REACT, SWAP = 0, 1, 2, 3
 GRAVITY, SLIDE, FLOW, UNBOUND = 1, 2, 3, 4
+#: Where scatter's bits start in ``r``: above every bit the turn and candidate orders use much.
+SCATTER_SHIFT = 48
 #: Cells per tile edge of the settled-tile cache (even, so a tile holds whole blocks).
 TILE = 8
 _HALF_TILE = TILE // 2
@@ -111,6 +117,14 @@ def _turn(cells, c, used, chains, masks, r, action, product_mover, product_targe
                 if t >= 0:
                     return t
                 continue
+        if rule == UNBOUND and ((r >> SCATTER_SHIFT) & 7) == 0:
+            # scatter: one other cell of the block first (every other cell is on Unbound's list,
+            # so this only reorders it)
+            m = 1 + ((r >> (SCATTER_SHIFT + 3)) & 0xFFF) % 7
+            t = _transact(cells, c, c ^ m, used, action, product_mover, product_target,
+                          reaction_index, size, counts, g)
+            if t >= 0:
+                return t
         perm_code = (r >> 8) % 1296
         if rule == SLIDE:
             row, p, n = 0, perm_code % 6, 3
