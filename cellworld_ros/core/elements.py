@@ -15,17 +15,12 @@ import numpy as np
 import yaml
 
 from .errors import ElementTableError
+from .rules import MAX_RULES, NOTHING, REACT, RULE_CODES, outcome
 
 VACUUM = 0
 STATES = ("none", "solid", "liquid", "gas")
-#: Rule codes as the kernel sees them (0 ends a chain).
-RULES = {"gravity": 1, "slide": 2, "flow": 3, "unbound": 4}
-MAX_RULES = 4
 #: Highest id an element may have: the table reserves one more id for the walls of the box.
 MAX_ELEMENT_ID = 253
-
-# Outcomes of a mover meeting a candidate target, in the order rules.md tries them.
-NOTHING, MOVE, REACT, SWAP = 0, 1, 2, 3
 
 TABLE_FORMAT = 1
 
@@ -229,8 +224,8 @@ def _parse_element(entry: Any, where: str, fail) -> Element:
     if not isinstance(rules, list) or len(rules) > MAX_RULES:
         raise fail(where, f"rules must be a list of at most {MAX_RULES} rules, got {rules!r}")
     for rule in rules:
-        if rule not in RULES:
-            raise fail(where, f"unknown rule {rule!r}; allowed: {', '.join(RULES)}")
+        if rule not in RULE_CODES:
+            raise fail(where, f"unknown rule {rule!r}; allowed: {', '.join(RULE_CODES)}")
     if len(set(rules)) != len(rules):
         raise fail(where, f"rules repeat a rule: {rules!r}")
     color = entry["color"]
@@ -257,7 +252,7 @@ def _compile(table: ElementTable) -> None:
         solid[e.id] = e.state == "solid"
         colors[e.id] = e.color
         for k, rule in enumerate(e.rules):
-            chains[e.id, k] = RULES[rule]
+            chains[e.id, k] = RULE_CODES[rule]
 
     action = np.zeros((size, size), dtype=np.uint8)
     product_mover = np.zeros((size, size), dtype=np.uint8)
@@ -282,12 +277,10 @@ def _compile(table: ElementTable) -> None:
         if not known[mover] or mover == VACUUM:
             continue
         for target in range(size):
-            if target == wall or not known[target] or action[mover, target] == REACT:
-                continue
-            if target == VACUUM:
-                action[mover, target] = MOVE
-            elif not solid[target] and density[mover] > density[target]:
-                action[mover, target] = SWAP
+            if target == wall or known[target]:
+                action[mover, target] = outcome(
+                    density[mover], None if target == wall else target, solid[target],
+                    density[target], action[mover, target] == REACT)
 
     # A block of eight equal cells can change only if the element reacts with itself.
     inert_uniform = np.array([action[i, i] == NOTHING for i in range(size)], dtype=np.bool_)

@@ -11,9 +11,8 @@ from .kernels import margolus
 from .ledger import count_elements, undefined_ids
 from .partition import next_offsets
 from .rng import DOMAIN_BLOCK, step_key
+from .rules import TILE, partition_bit
 from .world import World, state_hash
-
-_MASKS = margolus.candidate_masks()
 
 
 class Simulation:
@@ -32,31 +31,26 @@ class Simulation:
         self.world = world
         self.table = table
         self.skip_settled = skip_settled
-        tiles = tuple(-(-n // margolus.TILE) for n in world.shape)
+        tiles = tuple(-(-n // TILE) for n in world.shape)
         self._stable = np.zeros(tiles, dtype=np.uint8)
         self._dirty = np.zeros(tiles, dtype=np.uint8)
         self._counts = np.zeros((margolus.GROUPS, max(len(table.reactions), 1)), dtype=np.int64)
+        self._paths = np.zeros((margolus.GROUPS, margolus.PATH_SLOTS), dtype=np.int64)
         self._known = frozenset(e.id for e in table.elements)
-        # the kernel reads the pair tables flat: [mover * size + target]
-        self._action = table.action.ravel()
-        self._product_mover = table.product_mover.ravel()
-        self._product_target = table.product_target.ravel()
-        self._reaction_index = table.reaction_index.ravel()
+        self._tables = margolus.kernel_tables(table)
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
         """Advance ``steps`` steps."""
         w, t = self.world, self.table
         for _ in range(steps):
-            ox, oy, oz = w.offsets
             self._counts[...] = 0
             margolus.step_world(
-                w.grid, ox, oy, oz, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)), t.chains,
-                _MASKS, self._action, self._product_mover, self._product_target,
-                self._reaction_index, t.inert_uniform, t.wall, self._stable, self._dirty,
-                self.skip_settled, self._counts)
+                w.grid, w.offsets, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)),
+                self._tables, self._stable, self._dirty, self.skip_settled, self._counts,
+                self._paths)
             if self.skip_settled:
-                margolus.settle_tiles(self._stable, self._dirty, 1 << (ox + 2 * oy + 4 * oz))
+                margolus.settle_tiles(self._stable, self._dirty, partition_bit(w.offsets))
             if t.reactions:
                 w.ledger.record_reactions(self._counts.sum(axis=0), t.reaction_consumes,
                                            t.reaction_produces)
@@ -71,8 +65,8 @@ class Simulation:
         """Forget the settled tiles within one cell of the box ``bounds`` (lo, hi inclusive)."""
         if bounds is None:
             return
-        lo = np.maximum(bounds[0] - 1, 0) // margolus.TILE
-        hi = np.minimum(bounds[1] + 1, np.array(self.world.shape) - 1) // margolus.TILE
+        lo = np.maximum(bounds[0] - 1, 0) // TILE
+        hi = np.minimum(bounds[1] + 1, np.array(self.world.shape) - 1) // TILE
         self._stable[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = 0
 
     # -- edits -------------------------------------------------------------------------------
@@ -110,6 +104,16 @@ class Simulation:
         self.invalidate()
 
     # -- reading -----------------------------------------------------------------------------
+    def block_paths(self, reset: bool = False) -> dict[str, int]:
+        """Blocks that took each path of the kernel since the last reset (the benchmark's
+        shares): ``nothing``, ``fall``, ``general``; blocks of settled tiles are not counted."""
+        totals = self._paths.sum(axis=0)
+        if reset:
+            self._paths[...] = 0
+        return {"nothing": int(totals[margolus.PATH_NOTHING]),
+                "fall": int(totals[margolus.PATH_FALL]),
+                "general": int(totals[margolus.PATH_GENERAL])}
+
     def counts(self) -> np.ndarray:
         return count_elements(self.world.grid, self.table.size)
 

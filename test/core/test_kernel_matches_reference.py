@@ -84,3 +84,20 @@ def test_partition_schedule():
         offsets = new
     # x and y each keep their offset with probability 1/8
     assert np.all(np.abs(flips / steps - 7 / 8) < 0.02)
+
+
+def test_storm_equals_reference_every_step_on_every_path(table):
+    # matter in the upper part of the box, as in the benchmark's storm: most blocks are empty or
+    # plain falls (the kernel's randomness-free paths), the rest take turns
+    grid = random_grid((10, 9, 16), table, 0.3, 31)
+    grid[:, :, :6] = 0
+    reference = Reference(table)
+    for skip in (True, False):
+        sim = make_sim(grid, table, seed=31, skip_settled=skip)
+        expected = sim.world.grid.copy()
+        for step in range(40):
+            expected, _ = reference.step(expected, 31, step, sim.world.offsets)
+            sim.step()
+            assert np.array_equal(sim.world.grid, expected), f"differs at step {step}"
+        paths = sim.block_paths()
+        assert min(paths.values()) > 100, f"every path is taken: {paths}"

@@ -1,93 +1,133 @@
-"""The Margolus step kernel: every 2x2x2 block of the current partition, in parallel.
+"""The Margolus step kernel: every 2x2x2 block of the step's partition, in parallel.
 
-Local cell index within a block: ``lx + 2*ly + 4*lz``, so every candidate target of a rule is the
-mover's index XOR a mask (bit 0 flips x, bit 1 flips y, bit 2 flips z). Cells outside the box are
-read as ``wall``, which never acts and never yields.
+What each rule tries is the rule table of ``..rules``; what a mover does to a target (move,
+react, swap) is the element table's ``action``, compiled from ``rules.outcome``. This module
+walks the blocks and runs the turns:
 
-Random choices (rules.md): for each block, the counter-based generator keyed by the block's index
-gives 64 bits; ``r = bits >> 1`` fixes (bit layout shared with the reference in test/naive_ca.py)
-- the turn order: the top layer before the bottom one (what falls moves first); within a layer
-  the four cells go round the square (Gray code order of ``lx + 2*ly``) from start ``r & 3``
-  (top; ``(r >> 3) & 3`` bottom), backwards when bit 2 (bottom: bit 5) is set;
-- the order of equivalent candidates: ``(r >> 8) % 1296`` holds four base-6 digits, the
-  permutations of Slide, Flow and Unbound's two-axis and one-axis tiers;
-- scatter (Unbound): when ``(r >> SCATTER_SHIFT) & 7`` is 0 (probability 1/8), every gas voxel
-  of the block first tries the cell ``c ^ m``, ``m = 1 + ((r >> SCATTER_SHIFT + 3) & 0xFFF) % 7``,
-  then its usual list. Without it every gas voxel reverses on the same (global) steps and a
-  puff of steam flies as one rigid clump.
-They only order candidates: whether a block can change does not depend on them, so a block that
-cannot change is skipped exactly (the settled-tile cache below).
+    step_world: for each column of tiles, for each run of tiles that may change
+        (settled tiles are skipped whole), for each block of the run:
+        gather its eight cells, work out the block, scatter them back if it changed.
+
+A block takes one of three paths (``paths`` counts them, for the benchmark):
+
+- NOTHING: no matter, or eight equal cells of an element that does not react with itself;
+- FALL: every top-layer voxel falls straight into the vacuum below it and no bottom-layer voxel
+  can act afterwards. The turn and candidate orders cannot change that result, so it needs no
+  random bits: the common case of a storm;
+- GENERAL: the voxels take turns (``_block``), in the order the block's random bits give.
 
 Settled-tile cache: ``stable[tile]`` has bit ``p`` set when every block of partition ``p`` that
 touches the tile is known not to change. Such blocks are skipped. A change of any cell clears
-the bits of every tile within one cell of it (through ``dirty``, applied after the step).
+the bits of every tile within one cell of it (through ``dirty``, applied after the step). This is
+exact because random bits only order turns and candidates, never decide whether a block can
+change.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import prange
 
+from .. import rules
+from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_parallel
 from ..rng import keyed_bits
+from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, SCATTERS, TILE,
+                     TOP_ONLY, TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP, Z)
 
-NOTHING, MOVE, REACT, SWAP = 0, 1, 2, 3
-GRAVITY, SLIDE, FLOW, UNBOUND = 1, 2, 3, 4
-#: Where scatter's bits start in ``r``: above every bit the turn and candidate orders use much.
-SCATTER_SHIFT = 48
-#: Cells per tile edge of the settled-tile cache (even, so a tile holds whole blocks).
-TILE = 8
 _HALF_TILE = TILE // 2
 #: Interleaved groups of tile columns: balances threads whatever the matter's layout.
 GROUPS = 64
+#: Block paths, as indices of ``paths``.
+PATH_NOTHING, PATH_FALL, PATH_GENERAL = 0, 1, 2
+#: Columns of ``paths`` per group (a cache line of int64: groups do not share lines).
+PATH_SLOTS = 8
+#: Bits of ``KernelTables.traits``: holds matter (not vacuum, not a wall); its chain starts with
+#: gravity.
+MATTER, FALLS_FIRST = 1, 2
+_TOP, _BOTTOM = 0xF0, 0x0F
 
 
-def _perm3(p: int) -> tuple[int, int, int]:
-    """Permutation p (0..5) of (0, 1, 2): first p // 2, then the other two, swapped if p is odd."""
-    first = p >> 1
-    rest = [(first + 1) % 3, (first + 2) % 3]
-    if p & 1:
-        rest.reverse()
-    return (first, *rest)
+class KernelTables(NamedTuple):
+    """Everything the kernel reads about an element table, in one structure.
+
+    Pair tables are flat, ``[mover * size + target]``; ``wall`` is the id that stands for the
+    cells outside the box."""
+    action: np.ndarray          # outcome code (rules.NOTHING, MOVE, REACT, SWAP)
+    product_mover: np.ndarray   # after REACT: what the mover's cell becomes
+    product_target: np.ndarray  # after REACT: what the target's cell becomes
+    reaction_index: np.ndarray  # after REACT: which reaction fired (for the ledger)
+    chains: np.ndarray          # [element, k]: k-th rule code of its chain, 0 ends it
+    orders: np.ndarray          # [rule, order code, k]: k-th candidate mask (rules.candidate_orders)
+    order_counts: np.ndarray    # [rule]: candidates of the rule
+    rule_flags: np.ndarray      # [rule]: rules.TOP_ONLY, rules.SCATTERS
+    traits: np.ndarray          # [element]: MATTER, FALLS_FIRST
+    reach_bottom: np.ndarray    # [element]: masks it can try from the bottom layer (bit set)
+    inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
+    size: int
+    wall: int
 
 
-def candidate_masks() -> np.ndarray:
-    """XOR masks of every rule's candidates, by permutation: ``[rule_row, perm, k]``.
+def kernel_tables(table: ElementTable) -> KernelTables:
+    """Compile an element table for the kernel."""
+    orders, counts = rules.candidate_orders()
+    traits = np.zeros(table.size, dtype=np.uint8)
+    reach_bottom = np.zeros(table.size, dtype=np.uint8)
+    for e in table.elements:
+        if e.id == 0:
+            continue
+        traits[e.id] = MATTER | (FALLS_FIRST if e.rules[:1] == ("gravity",) else 0)
+        for name in e.rules:
+            if not rules.BY_NAME[name].top_only:
+                reach_bottom[e.id] |= rules.reach(rules.BY_NAME[name])
+    return KernelTables(
+        action=table.action.ravel(), product_mover=table.product_mover.ravel(),
+        product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
+        chains=table.chains, orders=orders, order_counts=counts, rule_flags=rules.rule_flags(),
+        traits=traits, reach_bottom=reach_bottom, inert_uniform=table.inert_uniform,
+        size=table.size, wall=table.wall)
 
-    Row 0: Slide under permutation p (down and across: 4|1, 4|2, 4|3); row 1: Flow (1, 2, 3);
-    row 2: Unbound under p = two_axis + 6 * one_axis: the opposite corner 7, then the two-axis
-    flips (3, 5, 6), then the one-axis flips (1, 2, 4), each tier in its permutation's order.
-    """
-    masks = np.zeros((3, 36, 7), dtype=np.uint8)
-    for p in range(6):
-        perm = _perm3(p)
-        masks[0, p, :3] = [5 + m for m in perm]
-        masks[1, p, :3] = [1 + m for m in perm]
-    for two in range(6):
-        for one in range(6):
-            masks[2, two + 6 * one] = [7, *[7 ^ (4 >> m) for m in _perm3(two)],
-                                       *[1 << m for m in _perm3(one)]]
-    masks.setflags(write=False)
-    return masks
-
+# -- bit helpers -------------------------------------------------------------------------------
 
 
 @jit_inline
-def _transact(cells, c, t, used, action, product_mover, product_target, reaction_index, size,
-              counts, g) -> int:
+def _bit(mask, i):
+    """Bit i of mask, as 0 or 1."""
+    return (mask >> i) & 1
+
+
+@jit_inline
+def _index_of_single_bit(low):
+    """The index of the one bit set in ``low`` (1, 2, 4, 8 -> 0, 1, 2, 3)."""
+    return (low >> 1) - (low >> 3)
+
+
+@jit_inline
+def _square(i):
+    """The cell (``lx + 2*ly``) at position i (0..3) of a walk round the square of a layer:
+    (0,0) -> (1,0) -> (1,1) -> (0,1) (the Gray code of i)."""
+    return i ^ (i >> 1)
+
+# -- one block: three paths --------------------------------------------------------------------
+
+
+@jit_inline
+def _transact(cells, c, t, used, tables, counts, g):
     """Try mover ``c`` on target ``t``; the new ``used`` mask, or -1 if nothing happened."""
-    if used & (1 << t):
+    if _bit(used, t):
         return -1
     a = cells[c]
     b = cells[t]
-    pair = np.int64(a) * size + b
-    act = action[pair]
+    pair = np.int64(a) * tables.size + b
+    act = tables.action[pair]
     if act == NOTHING:
         return -1
     if act == REACT:
-        cells[c] = product_mover[pair]
-        cells[t] = product_target[pair]
-        counts[g, reaction_index[pair]] += 1
+        cells[c] = tables.product_mover[pair]
+        cells[t] = tables.product_target[pair]
+        counts[g, tables.reaction_index[pair]] += 1
     else:  # MOVE or SWAP: the two cells trade places
         cells[t] = a
         cells[c] = b
@@ -95,92 +135,186 @@ def _transact(cells, c, t, used, action, product_mover, product_target, reaction
 
 
 @jit_inline
-def _turn(cells, c, used, chains, masks, r, action, product_mover, product_target,
-          reaction_index, size, counts, g) -> int:
+def _turn(cells, c, used, r, tables, counts, g):
     """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
 
-    ``r`` holds the block's random bits; ``(r >> 8) % 1296`` gives four base-6 digits, the
-    permutations of Slide, Flow and Unbound's two tiers (read only when a rule needs them:
-    a falling voxel never does)."""
+    The first rule that moves or reacts ends the turn; each rule tries its candidates in the
+    order the block's order code gives (rules.candidate_orders)."""
     a = cells[c]
-    nrules = chains.shape[1]
-    for ri in range(nrules):
-        rule = chains[a, ri]
+    order = (r >> PERM_SHIFT) % PERM_CODES
+    for k in range(tables.chains.shape[1]):
+        rule = tables.chains[a, k]
         if rule == 0:
             break
-        if rule == GRAVITY or rule == SLIDE:
-            if not (c & 4):
-                continue  # the cells below lie outside this block
-            if rule == GRAVITY:
-                t = _transact(cells, c, c ^ 4, used, action, product_mover, product_target,
-                              reaction_index, size, counts, g)
-                if t >= 0:
-                    return t
-                continue
-        if rule == UNBOUND and ((r >> SCATTER_SHIFT) & 7) == 0:
-            # scatter: one other cell of the block first (every other cell is on Unbound's list,
-            # so this only reorders it)
-            m = 1 + ((r >> (SCATTER_SHIFT + 3)) & 0xFFF) % 7
-            t = _transact(cells, c, c ^ m, used, action, product_mover, product_target,
-                          reaction_index, size, counts, g)
+        flags = tables.rule_flags[rule]
+        if (flags & TOP_ONLY) and not (c & Z):
+            continue  # its cells lie below this block
+        if (flags & SCATTERS) and ((r >> SCATTER_SHIFT) & 7) == 0:
+            # scatter: one other cell of the block first (it is on the rule's list too, so
+            # this only reorders the list)
+            t = _transact(cells, c, c ^ (1 + ((r >> (SCATTER_SHIFT + 3)) & 0xFFF) % 7), used,
+                          tables, counts, g)
             if t >= 0:
                 return t
-        perm_code = (r >> 8) % 1296
-        if rule == SLIDE:
-            row, p, n = 0, perm_code % 6, 3
-        elif rule == FLOW:
-            row, p, n = 1, (perm_code // 6) % 6, 3
-        else:
-            row, p, n = 2, perm_code // 36, 7  # two-axis tier + 6 * one-axis tier
-        for k in range(n):
-            t = _transact(cells, c, c ^ masks[row, p, k], used, action, product_mover,
-                          product_target, reaction_index, size, counts, g)
+        for n in range(tables.order_counts[rule]):
+            t = _transact(cells, c, c ^ tables.orders[rule, order, n], used, tables, counts, g)
             if t >= 0:
                 return t
     return used
 
 
 @jit_inline
-def _block(cells, rbits, chains, masks, action, product_mover, product_target, reaction_index,
-           size, wall, counts, g) -> bool:
-    """Process one gathered block in place; True if any cell changed.
+def _block(cells, rbits, tables, counts, g) -> bool:
+    """The general path: the voxels take turns; True if any cell changed.
 
-    Only cells holding matter take a turn: their positions, in turn order, are collected as a
-    bit mask first, which costs fewer unpredictable branches than testing each cell."""
+    Turn order: the top layer first (what falls moves first), each layer round the square from
+    a random start, forwards or backwards; only cells holding matter take a turn, and a cell
+    already part of a transaction skips its turn."""
     r = np.int64(rbits >> np.uint64(1))  # 63 random bits, as a signed integer
     occupied = 0
     for lc in range(8):
-        v = cells[lc]
-        occupied |= np.int64((v != 0) & (v != wall)) << lc
+        occupied |= np.int64(tables.traits[cells[lc]] & MATTER) << lc
     used = 0
     for layer in range(1, -1, -1):
-        shift = 0 if layer == 1 else 3
+        shift = TURN_SHIFT_TOP if layer == 1 else TURN_SHIFT_BOTTOM
         start = (r >> shift) & 3
-        step_dir = 1 if ((r >> (shift + 2)) & 1) == 0 else 3
+        step = 3 if _bit(r, shift + 2) else 1  # 3 = -1 round the square
         in_layer = occupied >> (4 * layer)
         turns = 0  # bit k: the k-th cell of this layer's turn order holds matter
         for k in range(4):
-            i = (start + k * step_dir) & 3
-            turns |= ((in_layer >> (i ^ (i >> 1))) & 1) << k  # Gray code: round the square
+            turns |= _bit(in_layer, _square((start + k * step) & 3)) << k
         while turns:
             low = turns & -turns
-            k = (low >> 1) - (low >> 3)  # index of the lowest set bit (1, 2, 4, 8 -> 0..3)
             turns ^= low
-            i = (start + k * step_dir) & 3
-            c = (i ^ (i >> 1)) + 4 * layer
-            if used & (1 << c):
-                continue
-            used = _turn(cells, c, used, chains, masks, r, action, product_mover,
-                         product_target, reaction_index, size, counts, g)
+            c = _square((start + _index_of_single_bit(low) * step) & 3) + 4 * layer
+            if not _bit(used, c):
+                used = _turn(cells, c, used, r, tables, counts, g)
     return used != 0
 
 
 @jit_inline
-def _tile_blocks(t, half, offset, nblocks):
+def _falls(cells, tables) -> int:
+    """The FALL path's test: the columns (bit q: column q) whose top voxel falls, if every
+    top-layer voxel falls straight into vacuum and no bottom-layer voxel can act afterwards;
+    -1 otherwise (0: nothing to do at all).
+
+    Exact whatever the turn order: each falling voxel's first rule, gravity, finds its own empty
+    cell below, which no other top voxel can take (they fall too); a bottom-layer voxel then has
+    only cells that a fall used or whose outcome is NOTHING."""
+    matter = 0
+    falls = 0
+    empty = 0
+    for lc in range(8):
+        t = tables.traits[cells[lc]]
+        matter |= np.int64(t & MATTER) << lc
+        falls |= np.int64((t >> 1) & 1) << lc
+        empty |= np.int64(cells[lc] == 0) << lc
+    top = matter >> 4
+    if top & ~((falls >> 4) & empty):
+        return -1  # a top voxel that does not start with gravity, or is held up
+    used = top | (top << 4)
+    bottom = matter & _BOTTOM
+    while bottom:
+        low = bottom & -bottom
+        bottom ^= low
+        c = _index_of_single_bit(low)
+        a = np.int64(cells[c])
+        reach = tables.reach_bottom[a]
+        for m in range(1, 8):
+            if _bit(reach, m) and not _bit(used, c ^ m) and \
+                    tables.action[a * tables.size + cells[c ^ m]] != NOTHING:
+                return -1
+    return top
+
+
+@jit_inline
+def _fall(cells, columns) -> None:
+    """Each top voxel of ``columns`` trades places with the vacuum below it."""
+    for q in range(4):
+        if _bit(columns, q):
+            cells[q] = cells[q + 4]
+            cells[q + 4] = 0
+
+
+@jit_inline
+def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
+    """One gathered block, in place: True if it changed."""
+    c0 = cells[0]
+    uniform = True
+    for lc in range(1, 8):
+        uniform &= cells[lc] == c0
+    if uniform and tables.inert_uniform[c0]:
+        paths[g, PATH_NOTHING] += 1
+        return False
+    columns = _falls(cells, tables)
+    if columns >= 0:
+        paths[g, PATH_FALL if columns else PATH_NOTHING] += 1
+        _fall(cells, columns)
+        return columns != 0
+    paths[g, PATH_GENERAL] += 1
+    return _block(cells, keyed_bits(key, bx, by, bz), tables, counts, g)
+
+# -- moving cells between the grid and a block -------------------------------------------------
+
+
+@jit_inline
+def _cell_index(x0, y0, z0, lc, nx, ny, nz):
+    """Flat index of the block's cell ``lc`` whose corner is (x0, y0, z0), or -1 outside."""
+    x = x0 + (lc & 1)
+    y = y0 + ((lc >> 1) & 1)
+    z = z0 + (lc >> 2)
+    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
+        return (x * ny + y) * nz + z
+    return -1
+
+
+@jit_inline
+def _gather(flat, cells, x0, y0, z0, nx, ny, nz, inside, wall) -> None:
+    """The block's eight cells into ``cells``; outside the box, ``wall``."""
+    if inside:  # the common case, without bounds checks
+        base = (x0 * ny + y0) * nz + z0
+        for lc in range(8):
+            cells[lc] = flat[base + ((lc & 1) * ny + ((lc >> 1) & 1)) * nz + (lc >> 2)]
+        return
+    for lc in range(8):
+        i = _cell_index(x0, y0, z0, lc, nx, ny, nz)
+        cells[lc] = flat[i] if i >= 0 else wall
+
+
+@jit_inline
+def _scatter(flat, cells, x0, y0, z0, nx, ny, nz, inside) -> None:
+    """The block's cells back into the grid (those inside the box)."""
+    if inside:
+        base = (x0 * ny + y0) * nz + z0
+        for lc in range(8):
+            flat[base + ((lc & 1) * ny + ((lc >> 1) & 1)) * nz + (lc >> 2)] = cells[lc]
+        return
+    for lc in range(8):
+        i = _cell_index(x0, y0, z0, lc, nx, ny, nz)
+        if i >= 0:
+            flat[i] = cells[lc]
+
+# -- walking the world -------------------------------------------------------------------------
+
+
+@jit_inline
+def _tile_blocks(t, offset, nblocks):
     """The blocks [lo, hi) along one axis whose home tile is ``t``."""
-    lo = 0 if t == 0 else t * half + offset
-    hi = min(nblocks, (t + 1) * half + offset)
+    lo = 0 if t == 0 else t * _HALF_TILE + offset
+    hi = min(nblocks, (t + 1) * _HALF_TILE + offset)
     return lo, hi
+
+
+@jit_inline
+def _next_run(stable, tx, ty, tz, pbit, use_stable):
+    """The next run [start, end) of tiles of column (tx, ty), from tz up, that may change."""
+    ntz = stable.shape[2]
+    while tz < ntz and use_stable and (stable[tx, ty, tz] & pbit):
+        tz += 1
+    end = tz
+    while end < ntz and not (use_stable and (stable[tx, ty, end] & pbit)):
+        end += 1
+    return tz, end
 
 
 @jit_inline
@@ -199,18 +333,15 @@ def _mark_dirty(dirty, x0, y0, z0, nx, ny, nz) -> None:
 
 
 @jit_parallel
-def step_world(grid, ox, oy, oz, key, chains, masks, action, product_mover, product_target,
-               reaction_index, inert_uniform, wall, stable, dirty, use_stable, counts) -> None:
-    """One step of the whole world under partition (ox, oy, oz), in place.
+def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths) -> None:
+    """One step of the whole world under partition ``offsets`` (ox, oy, oz), in place.
 
-    ``key`` is the step's block key (rng.step_key); the pair tables are flat
-    (``[mover * size + target]``); ``counts[g, r]`` accumulates the reactions fired by group g;
-    ``dirty`` receives the tiles to invalidate (see module doc).
-    """
+    ``key`` is the step's block key (rng.step_key); ``counts[g, r]`` accumulates the reactions
+    fired by group g, ``paths[g, p]`` the blocks that took path p; ``dirty`` receives the tiles
+    to invalidate (see the module doc)."""
     nx, ny, nz = grid.shape
+    ox, oy, oz = offsets
     flat = grid.reshape(-1)
-    sx, sy = ny * nz, nz
-    size = np.int64(chains.shape[0])
     ntx, nty, ntz = stable.shape
     nbx, nby, nbz = (nx + ox + 1) // 2, (ny + oy + 1) // 2, (nz + oz + 1) // 2
     pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
@@ -218,20 +349,16 @@ def step_world(grid, ox, oy, oz, key, chains, masks, action, product_mover, prod
     for g in prange(GROUPS):
         cells = np.empty(8, dtype=np.uint8)
         for col in range(g, ncols, GROUPS):  # a column of tiles, bottom to top
-            tx = col // nty
-            ty = col % nty
-            bx0, bx1 = _tile_blocks(tx, _HALF_TILE, ox, nbx)
-            by0, by1 = _tile_blocks(ty, _HALF_TILE, oy, nby)
+            tx, ty = col // nty, col % nty
+            bx0, bx1 = _tile_blocks(tx, ox, nbx)
+            by0, by1 = _tile_blocks(ty, oy, nby)
             tz = 0
-            while tz < ntz:  # runs of tiles that may change; settled tiles are skipped whole
-                if use_stable and (stable[tx, ty, tz] & pbit):
-                    tz += 1
-                    continue
-                run_end = tz + 1
-                while run_end < ntz and not (use_stable and (stable[tx, ty, run_end] & pbit)):
-                    run_end += 1
-                bz0 = _tile_blocks(tz, _HALF_TILE, oz, nbz)[0]
-                bz1 = _tile_blocks(run_end - 1, _HALF_TILE, oz, nbz)[1]
+            while tz < ntz:
+                tz, run_end = _next_run(stable, tx, ty, tz, pbit, use_stable)
+                if tz == run_end:
+                    break
+                bz0 = _tile_blocks(tz, oz, nbz)[0]
+                bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
                 tz = run_end
                 for bx in range(bx0, bx1):
                     x0 = 2 * bx - ox
@@ -240,55 +367,12 @@ def step_world(grid, ox, oy, oz, key, chains, masks, action, product_mover, prod
                         inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
                         for bz in range(bz0, bz1):
                             z0 = 2 * bz - oz
-                            if inside_xy and z0 >= 0 and z0 + 1 < nz:
-                                b0 = x0 * sx + y0 * sy + z0
-                                b1 = b0 + sx
-                                b2 = b0 + sy
-                                b3 = b2 + sx
-                                c0, c4 = flat[b0], flat[b0 + 1]
-                                c1, c5 = flat[b1], flat[b1 + 1]
-                                c2, c6 = flat[b2], flat[b2 + 1]
-                                c3, c7 = flat[b3], flat[b3 + 1]
-                                if (c0 == c1 and c0 == c2 and c0 == c3 and c0 == c4
-                                        and c0 == c5 and c0 == c6 and c0 == c7
-                                        and inert_uniform[c0]):
-                                    continue
-                                cells[0], cells[1], cells[2], cells[3] = c0, c1, c2, c3
-                                cells[4], cells[5], cells[6], cells[7] = c4, c5, c6, c7
-                                if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
-                                              action, product_mover, product_target,
-                                              reaction_index, size, wall, counts, g):
-                                    continue
-                                flat[b0], flat[b0 + 1] = cells[0], cells[4]
-                                flat[b1], flat[b1 + 1] = cells[1], cells[5]
-                                flat[b2], flat[b2 + 1] = cells[2], cells[6]
-                                flat[b3], flat[b3 + 1] = cells[3], cells[7]
-                            else:
-                                nonempty = False
-                                for lc in range(8):
-                                    x = x0 + (lc & 1)
-                                    y = y0 + ((lc >> 1) & 1)
-                                    z = z0 + (lc >> 2)
-                                    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                        v = grid[x, y, z]
-                                        nonempty |= v != 0
-                                    else:
-                                        v = wall
-                                    cells[lc] = v
-                                if not nonempty:
-                                    continue
-                                if not _block(cells, keyed_bits(key, bx, by, bz), chains, masks,
-                                              action, product_mover, product_target,
-                                              reaction_index, size, wall, counts, g):
-                                    continue
-                                for lc in range(8):
-                                    x = x0 + (lc & 1)
-                                    y = y0 + ((lc >> 1) & 1)
-                                    z = z0 + (lc >> 2)
-                                    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-                                        grid[x, y, z] = cells[lc]
-                            if use_stable:
-                                _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
+                            inside = inside_xy and z0 >= 0 and z0 + 1 < nz
+                            _gather(flat, cells, x0, y0, z0, nx, ny, nz, inside, tables.wall)
+                            if _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
+                                _scatter(flat, cells, x0, y0, z0, nx, ny, nz, inside)
+                                if use_stable:
+                                    _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
 
 
 @jit
