@@ -47,6 +47,10 @@ PATH_SLOTS = 8
 #: Bits of ``KernelTables.traits``: holds matter (not vacuum, not a wall); its chain starts with
 #: gravity.
 MATTER, FALLS_FIRST = 1, 2
+#: Classes of a block's column (``KernelTables.column_class``): its top voxel falls straight into
+#: the vacuum below (a fall needs no random bits); it may take part in anything else (the block
+#: goes the slow way). 0: empty, or a voxel at the bottom that cannot act from there.
+COLUMN_FALLS, COLUMN_SLOW = 1, 2
 _TOP, _BOTTOM = 0xF0, 0x0F
 
 
@@ -66,6 +70,7 @@ class KernelTables(NamedTuple):
     traits: np.ndarray          # [element]: MATTER, FALLS_FIRST
     reach_bottom: np.ndarray    # [element]: masks it can try from the bottom layer (bit set)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
+    column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
     size: int
     wall: int
 
@@ -82,12 +87,19 @@ def kernel_tables(table: ElementTable) -> KernelTables:
         for name in e.rules:
             if not rules.BY_NAME[name].top_only:
                 reach_bottom[e.id] |= rules.reach(rules.BY_NAME[name])
+    column_class = np.full(1 << 16, COLUMN_SLOW, dtype=np.uint8)
+    for bottom in range(table.size):
+        for top in range(table.size):
+            if top == 0 and (bottom == 0 or (traits[bottom] & MATTER and not reach_bottom[bottom])):
+                column_class[bottom | top << 8] = 0
+            elif bottom == 0 and traits[top] & FALLS_FIRST:
+                column_class[bottom | top << 8] = COLUMN_FALLS
     return KernelTables(
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
         chains=table.chains, orders=orders, order_counts=counts, rule_flags=rules.rule_flags(),
         traits=traits, reach_bottom=reach_bottom, inert_uniform=table.inert_uniform,
-        size=table.size, wall=table.wall)
+        column_class=column_class, size=table.size, wall=table.wall)
 
 # -- bit helpers -------------------------------------------------------------------------------
 
@@ -255,44 +267,97 @@ def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
     return _block(cells, keyed_bits(key, bx, by, bz), tables, counts, g)
 
 # -- moving cells between the grid and a block -------------------------------------------------
+# A block is four columns (q = lx + 2*ly), each a pair of z-adjacent bytes of the grid: a column
+# is read and written as one value, ``bottom | top << 8``.
 
 
 @jit_inline
-def _cell_index(x0, y0, z0, lc, nx, ny, nz):
-    """Flat index of the block's cell ``lc`` whose corner is (x0, y0, z0), or -1 outside."""
-    x = x0 + (lc & 1)
-    y = y0 + ((lc >> 1) & 1)
-    z = z0 + (lc >> 2)
-    if 0 <= x < nx and 0 <= y < ny and 0 <= z < nz:
-        return (x * ny + y) * nz + z
-    return -1
+def _column_start(x0, y0, z0, q, ny, nz):
+    """Flat index of column q's bottom cell, for the block whose corner is (x0, y0, z0)."""
+    return ((x0 + (q & 1)) * ny + y0 + (q >> 1)) * nz + z0
 
 
 @jit_inline
-def _gather(flat, cells, x0, y0, z0, nx, ny, nz, inside, wall) -> None:
-    """The block's eight cells into ``cells``; outside the box, ``wall``."""
+def _in_box(x0, y0, q, nx, ny):
+    """Whether column q of the block at (x0, y0) lies inside the box on x and y."""
+    x, y = x0 + (q & 1), y0 + (q >> 1)
+    return 0 <= x < nx and 0 <= y < ny
+
+
+@jit_inline
+def _load_column(flat, x0, y0, z0, q, nx, ny, nz, inside, wall):
+    """Column q of a block as ``bottom | top << 8``; cells outside the box read as ``wall``."""
+    i = _column_start(x0, y0, z0, q, ny, nz)
     if inside:  # the common case, without bounds checks
-        base = (x0 * ny + y0) * nz + z0
-        for lc in range(8):
-            cells[lc] = flat[base + ((lc & 1) * ny + ((lc >> 1) & 1)) * nz + (lc >> 2)]
-        return
-    for lc in range(8):
-        i = _cell_index(x0, y0, z0, lc, nx, ny, nz)
-        cells[lc] = flat[i] if i >= 0 else wall
+        return np.int64(flat[i]) | (np.int64(flat[i + 1]) << 8)
+    if not _in_box(x0, y0, q, nx, ny):
+        return np.int64(wall) | (np.int64(wall) << 8)
+    bottom = flat[i] if z0 >= 0 else wall
+    top = flat[i + 1] if z0 + 1 < nz else wall
+    return np.int64(bottom) | (np.int64(top) << 8)
 
 
 @jit_inline
-def _scatter(flat, cells, x0, y0, z0, nx, ny, nz, inside) -> None:
-    """The block's cells back into the grid (those inside the box)."""
-    if inside:
-        base = (x0 * ny + y0) * nz + z0
-        for lc in range(8):
-            flat[base + ((lc & 1) * ny + ((lc >> 1) & 1)) * nz + (lc >> 2)] = cells[lc]
-        return
-    for lc in range(8):
-        i = _cell_index(x0, y0, z0, lc, nx, ny, nz)
-        if i >= 0:
-            flat[i] = cells[lc]
+def _store_column(flat, x0, y0, z0, q, nx, ny, nz, inside, column) -> None:
+    """Column q of a block back into the grid (its cells inside the box)."""
+    i = _column_start(x0, y0, z0, q, ny, nz)
+    if inside or _in_box(x0, y0, q, nx, ny):
+        if inside or z0 >= 0:
+            flat[i] = column & 0xFF
+        if inside or z0 + 1 < nz:
+            flat[i + 1] = column >> 8
+
+
+@jit_inline
+def _to_cells(cells, c0, c1, c2, c3) -> None:
+    """Four columns into the eight cells of a block (local index lx + 2*ly + 4*lz)."""
+    cells[0], cells[4] = c0 & 0xFF, c0 >> 8
+    cells[1], cells[5] = c1 & 0xFF, c1 >> 8
+    cells[2], cells[6] = c2 & 0xFF, c2 >> 8
+    cells[3], cells[7] = c3 & 0xFF, c3 >> 8
+
+
+@jit_inline
+def _column_of(cells, q):
+    """Column q of a block's eight cells, as ``bottom | top << 8``."""
+    return np.int64(cells[q]) | (np.int64(cells[q + 4]) << 8)
+
+
+@jit_inline
+def _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key, bx, by, bz, tables, counts,
+                paths, g) -> bool:
+    """Read, work out and write back one block; True if it changed.
+
+    Its four columns are classed first (``column_class``): when each is empty, resting or a
+    plain fall, the fall is done on the columns themselves; otherwise the block's cells go
+    through ``_work_out``."""
+    wall = tables.wall
+    c0 = _load_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, wall)
+    c1 = _load_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, wall)
+    c2 = _load_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, wall)
+    c3 = _load_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, wall)
+    k0, k1 = tables.column_class[c0], tables.column_class[c1]
+    k2, k3 = tables.column_class[c2], tables.column_class[c3]
+    kinds = k0 | k1 | k2 | k3
+    if kinds & COLUMN_SLOW:
+        _to_cells(cells, c0, c1, c2, c3)
+        if not _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
+            return False
+        c0, c1 = _column_of(cells, 0), _column_of(cells, 1)
+        c2, c3 = _column_of(cells, 2), _column_of(cells, 3)
+    elif kinds & COLUMN_FALLS:
+        paths[g, PATH_FALL] += 1
+        # a falling column's top cell moves into its bottom one: one shift
+        c0, c1 = c0 >> (8 * (k0 & COLUMN_FALLS)), c1 >> (8 * (k1 & COLUMN_FALLS))
+        c2, c3 = c2 >> (8 * (k2 & COLUMN_FALLS)), c3 >> (8 * (k3 & COLUMN_FALLS))
+    else:
+        paths[g, PATH_NOTHING] += 1
+        return False
+    _store_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, c0)
+    _store_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, c1)
+    _store_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, c2)
+    _store_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, c3)
+    return True
 
 # -- walking the world -------------------------------------------------------------------------
 
@@ -368,9 +433,8 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                         for bz in range(bz0, bz1):
                             z0 = 2 * bz - oz
                             inside = inside_xy and z0 >= 0 and z0 + 1 < nz
-                            _gather(flat, cells, x0, y0, z0, nx, ny, nz, inside, tables.wall)
-                            if _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
-                                _scatter(flat, cells, x0, y0, z0, nx, ny, nz, inside)
+                            if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key,
+                                           bx, by, bz, tables, counts, paths, g):
                                 if use_stable:
                                     _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
 
