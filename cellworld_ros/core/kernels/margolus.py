@@ -34,6 +34,7 @@ from .. import rules
 from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_parallel
 from ..rng import keyed_bits
+from .words import load_word, store_word
 from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, SCATTERS, TILE,
                      TOP_ONLY, TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP, Z)
 
@@ -324,40 +325,83 @@ def _column_of(cells, q):
 
 
 @jit_inline
-def _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key, bx, by, bz, tables, counts,
-                paths, g) -> bool:
-    """Read, work out and write back one block; True if it changed.
+def _work_columns(c0, c1, c2, c3, cells, key, bx, by, bz, tables, counts, paths, g):
+    """Work out one block given as its four columns: the new columns and whether it changed.
 
-    Its four columns are classed first (``column_class``): when each is empty, resting or a
-    plain fall, the fall is done on the columns themselves; otherwise the block's cells go
-    through ``_work_out``."""
-    wall = tables.wall
-    c0 = _load_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, wall)
-    c1 = _load_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, wall)
-    c2 = _load_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, wall)
-    c3 = _load_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, wall)
+    Each column is classed first (``column_class``): when each is empty, resting or a plain
+    fall, the fall is done on the columns themselves; otherwise the block's cells go through
+    ``_work_out``."""
     k0, k1 = tables.column_class[c0], tables.column_class[c1]
     k2, k3 = tables.column_class[c2], tables.column_class[c3]
     kinds = k0 | k1 | k2 | k3
     if kinds & COLUMN_SLOW:
         _to_cells(cells, c0, c1, c2, c3)
-        if not _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
-            return False
-        c0, c1 = _column_of(cells, 0), _column_of(cells, 1)
-        c2, c3 = _column_of(cells, 2), _column_of(cells, 3)
-    elif kinds & COLUMN_FALLS:
+        changed = _work_out(cells, key, bx, by, bz, tables, counts, paths, g)
+        return (_column_of(cells, 0), _column_of(cells, 1), _column_of(cells, 2),
+                _column_of(cells, 3), changed)
+    if kinds & COLUMN_FALLS:
         paths[g, PATH_FALL] += 1
         # a falling column's top cell moves into its bottom one: one shift
-        c0, c1 = c0 >> (8 * (k0 & COLUMN_FALLS)), c1 >> (8 * (k1 & COLUMN_FALLS))
-        c2, c3 = c2 >> (8 * (k2 & COLUMN_FALLS)), c3 >> (8 * (k3 & COLUMN_FALLS))
-    else:
-        paths[g, PATH_NOTHING] += 1
-        return False
-    _store_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, c0)
-    _store_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, c1)
-    _store_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, c2)
-    _store_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, c3)
-    return True
+        return (c0 >> (8 * (k0 & COLUMN_FALLS)), c1 >> (8 * (k1 & COLUMN_FALLS)),
+                c2 >> (8 * (k2 & COLUMN_FALLS)), c3 >> (8 * (k3 & COLUMN_FALLS)), True)
+    paths[g, PATH_NOTHING] += 1
+    return c0, c1, c2, c3, False
+
+
+@jit_inline
+def _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key, bx, by, bz, tables, counts,
+                paths, g) -> bool:
+    """Read, work out and write back one block (any block, inside the box or not)."""
+    wall = tables.wall
+    c0, c1, c2, c3, changed = _work_columns(
+        _load_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, wall),
+        _load_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, wall),
+        _load_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, wall),
+        _load_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, wall),
+        cells, key, bx, by, bz, tables, counts, paths, g)
+    if changed:
+        _store_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, c0)
+        _store_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, c1)
+        _store_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, c2)
+        _store_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, c3)
+    return changed
+
+
+@jit_inline
+def _put_column(word, j, column):
+    """``word`` with its j-th 16-bit column replaced."""
+    return (word & ~(np.int64(0xFFFF) << (16 * j))) | (column << (16 * j))
+
+
+@jit_inline
+def _step_four(flat, cells, x0, y0, z0, ny, nz, key, bx, by, bz, tables, counts, paths, g):
+    """Blocks bz .. bz + 3 of one column of blocks, wholly inside the box: each of the block
+    column's four cell columns is one 64-bit word (four blocks' z-pairs). A bit set per block
+    that changed."""
+    i0 = _column_start(x0, y0, z0, 0, ny, nz)
+    i1 = _column_start(x0, y0, z0, 1, ny, nz)
+    i2 = _column_start(x0, y0, z0, 2, ny, nz)
+    i3 = _column_start(x0, y0, z0, 3, ny, nz)
+    w0, w1 = load_word(flat, i0), load_word(flat, i1)
+    w2, w3 = load_word(flat, i2), load_word(flat, i3)
+    if (w0 | w1 | w2 | w3) == 0:  # four empty blocks
+        paths[g, PATH_NOTHING] += 4
+        return 0
+    changed = 0
+    for j in range(4):
+        c0, c1, c2, c3, moved = _work_columns(
+            (w0 >> (16 * j)) & 0xFFFF, (w1 >> (16 * j)) & 0xFFFF, (w2 >> (16 * j)) & 0xFFFF,
+            (w3 >> (16 * j)) & 0xFFFF, cells, key, bx, by, bz + j, tables, counts, paths, g)
+        if moved:
+            w0, w1 = _put_column(w0, j, c0), _put_column(w1, j, c1)
+            w2, w3 = _put_column(w2, j, c2), _put_column(w3, j, c3)
+            changed |= 1 << j
+    if changed:
+        store_word(flat, i0, w0)
+        store_word(flat, i1, w1)
+        store_word(flat, i2, w2)
+        store_word(flat, i3, w3)
+    return changed
 
 # -- walking the world -------------------------------------------------------------------------
 
@@ -430,13 +474,24 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                     for by in range(by0, by1):
                         y0 = 2 * by - oy
                         inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
-                        for bz in range(bz0, bz1):
+                        bz = bz0
+                        while bz < bz1:
                             z0 = 2 * bz - oz
-                            inside = inside_xy and z0 >= 0 and z0 + 1 < nz
-                            if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key,
-                                           bx, by, bz, tables, counts, paths, g):
-                                if use_stable:
-                                    _mark_dirty(dirty, x0, y0, z0, nx, ny, nz)
+                            if inside_xy and z0 >= 0 and z0 + 8 <= nz and bz + 4 <= bz1:
+                                changed = _step_four(flat, cells, x0, y0, z0, ny, nz, key, bx,
+                                                     by, bz, tables, counts, paths, g)
+                                count = 4
+                            else:
+                                changed = _step_block(
+                                    flat, cells, x0, y0, z0, nx, ny, nz,
+                                    inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz,
+                                    tables, counts, paths, g)
+                                count = 1
+                            if changed and use_stable:
+                                for j in range(count):
+                                    if _bit(changed, j):
+                                        _mark_dirty(dirty, x0, y0, z0 + 2 * j, nx, ny, nz)
+                            bz += count
 
 
 @jit

@@ -1,0 +1,37 @@
+"""Eight bytes of the grid as one 64-bit word, at any alignment.
+
+numba has no unaligned wide load of its own, and LLVM does not merge eight byte loads into one;
+these two intrinsics emit one ``load``/``store`` of an ``i64`` with alignment 1 (x86 is
+little-endian: the byte at the lowest address is the word's lowest byte)."""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+
+@intrinsic
+def load_word(typingctx, array, index):
+    """``array[index:index + 8]`` (uint8, contiguous) as one int64."""
+    signature = types.int64(array, index)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        pointer = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
+        return builder.load(pointer, align=1)
+    return signature, codegen
+
+
+@intrinsic
+def store_word(typingctx, array, index, word):
+    """Write the int64 ``word`` into ``array[index:index + 8]``."""
+    signature = types.void(array, index, word)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        pointer = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
+        value = context.cast(builder, args[2], sig.args[2], types.int64)
+        builder.store(value, pointer, align=1)
+        return context.get_dummy_value()
+    return signature, codegen
