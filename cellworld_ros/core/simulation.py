@@ -36,6 +36,7 @@ class Simulation:
         self._dirty = np.zeros(tiles, dtype=np.uint8)
         self._counts = np.zeros((margolus.GROUPS, max(len(table.reactions), 1)), dtype=np.int64)
         self._paths = np.zeros((margolus.GROUPS, margolus.PATH_SLOTS), dtype=np.int64)
+        self._blocks_stepped = 0  # every block of every partition stepped since the last reset
         self._known = frozenset(e.id for e in table.elements)
         self._tables = margolus.kernel_tables(table)
 
@@ -45,6 +46,8 @@ class Simulation:
         w, t = self.world, self.table
         for _ in range(steps):
             self._counts[...] = 0
+            self._blocks_stepped += int(np.prod([(n + o + 1) // 2 for n, o in
+                                                 zip(w.shape, w.offsets)]))
             margolus.step_world(
                 w.grid, w.offsets, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)),
                 self._tables, self._stable, self._dirty, self.skip_settled, self._counts,
@@ -106,13 +109,16 @@ class Simulation:
     # -- reading -----------------------------------------------------------------------------
     def block_paths(self, reset: bool = False) -> dict[str, int]:
         """Blocks that took each path of the kernel since the last reset (the benchmark's
-        shares): ``nothing``, ``fall``, ``general``; blocks of settled tiles are not counted."""
+        shares): ``settled`` (skipped with their tile), ``nothing``, ``fall``, ``general``."""
         totals = self._paths.sum(axis=0)
+        paths = {"nothing": int(totals[margolus.PATH_NOTHING]),
+                 "fall": int(totals[margolus.PATH_FALL]),
+                 "general": int(totals[margolus.PATH_GENERAL])}
+        paths = {"settled": self._blocks_stepped - sum(paths.values()), **paths}
         if reset:
             self._paths[...] = 0
-        return {"nothing": int(totals[margolus.PATH_NOTHING]),
-                "fall": int(totals[margolus.PATH_FALL]),
-                "general": int(totals[margolus.PATH_GENERAL])}
+            self._blocks_stepped = 0
+        return paths
 
     def counts(self) -> np.ndarray:
         return count_elements(self.world.grid, self.table.size)

@@ -82,8 +82,10 @@ def memory_floor_ms(grid: np.ndarray) -> float:
     return 1e3 * statistics.median(times)
 
 
-def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
-    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> tuple[float, dict]:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first), and the share of
+    the timed steps' blocks that took each path of the kernel (settled, nothing, fall,
+    general; the same in every run)."""
     results = []
     for _ in range(RUNS):
         sim = make()
@@ -91,13 +93,16 @@ def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
             if each:
                 each(sim)
             sim.step()
+        sim.block_paths(reset=True)
         start = time.perf_counter()
         for _ in range(steps):
             if each:
                 each(sim)
             sim.step()
         results.append((time.perf_counter() - start) / steps)
-    return statistics.median(results)
+    paths = sim.block_paths()
+    total = max(sum(paths.values()), 1)
+    return statistics.median(results), {p: round(n / total, 4) for p, n in paths.items()}
 
 
 def step_rows(sizes, table) -> list[dict]:
@@ -107,14 +112,15 @@ def step_rows(sizes, table) -> list[dict]:
         for threads in (1, 2):
             set_threads(threads)
             progress(f"storm {size}^3, {threads} thread(s)")
-            s = time_steps(lambda: bench_scenes.storm(size, table))
+            s, paths = time_steps(lambda: bench_scenes.storm(size, table))
             cells = size ** 3
             rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s=round(cells / s),
                                cell_updates_per_s_per_core=round(cells / s / threads),
                                memory_floor_ms=round(floor, 3),
-                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -139,10 +145,11 @@ def settled_rows(size, table) -> list[dict]:
                 prepare(sim)
                 return sim
             # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
-            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
+            s, paths = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
-                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -338,7 +345,7 @@ def table_markdown(rows: list[dict]) -> str:
     lines = [f"Measured by `./dev bench` on {m['cores']} cores ({m['cpu']}), "
              f"{rows[0]['date'] if rows else ''}; target from `performance.md` in brackets.", "",
              "| bench | size | scene | threads | figure | more |", "|---|---|---|---|---|---|"]
-    targets = {("step", 128, "storm", 2): ">= 300 steps/s", ("step", 256, "storm", 2): ">= 40 steps/s",
+    targets = {("step", 128, "storm", 2): ">= 600 steps/s", ("step", 256, "storm", 2): ">= 100 steps/s",
                ("step", 256, "rest", 2): ">= 1000 steps/s", ("cloud", 128, "full", 2): "<= 15 ms",
                ("startup", 128, "warm", 2): "<= 3000 ms", ("startup", 128, "cold", 2): "<= 30000 ms",
                ("memory", 256, "island", 2): "<= 700 MB", ("service", 128, "paused", 2): "<= 2 ms",
@@ -350,6 +357,9 @@ def table_markdown(rows: list[dict]) -> str:
                 figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
                 break
         extra = []
+        if r.get("block_paths"):
+            extra.append("blocks: " + ", ".join(f"{p} {100 * share:.0f} %"
+                                                for p, share in r["block_paths"].items()))
         for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
                     "slowdown_percent", "voxels", "delivered", "ms_per_step", "what"):
             if r.get(key) is not None:

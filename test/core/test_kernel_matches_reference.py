@@ -89,8 +89,9 @@ def test_partition_schedule():
 def test_storm_equals_reference_every_step_on_every_path(table):
     # matter in the upper part of the box, as in the benchmark's storm: most blocks are empty or
     # plain falls (the kernel's randomness-free paths), the rest take turns
-    grid = random_grid((10, 9, 16), table, 0.3, 31)
+    grid = random_grid((24, 9, 16), table, 0.3, 31)
     grid[:, :, :6] = 0
+    grid[9:] = 0  # a third of the box stays empty: its tiles settle
     reference = Reference(table)
     for skip in (True, False):
         sim = make_sim(grid, table, seed=31, skip_settled=skip)
@@ -100,4 +101,6 @@ def test_storm_equals_reference_every_step_on_every_path(table):
             sim.step()
             assert np.array_equal(sim.world.grid, expected), f"differs at step {step}"
         paths = sim.block_paths()
-        assert min(paths.values()) > 100, f"every path is taken: {paths}"
+        assert min(paths[p] for p in ("nothing", "fall", "general")) > 100, \
+            f"every path is taken: {paths}"
+        assert (paths["settled"] > 0) == skip, f"blocks are skipped only with skipping: {paths}"
