@@ -148,6 +148,16 @@ def _transact(cells, c, t, used, tables, counts, g):
 
 
 @jit_inline
+def _scatter_mask(r):
+    """Scatter: in one block in eight a gas voxel first tries the cell ``c ^ mask`` (mask 1..7,
+    one other cell of the block: it is on Unbound's list too, so this only reorders the list);
+    0 in the other blocks."""
+    if (r >> SCATTER_SHIFT) & 7:
+        return 0
+    return 1 + ((r >> (SCATTER_SHIFT + 3)) & 0xFFF) % 7
+
+
+@jit_inline
 def _turn(cells, c, used, r, tables, counts, g):
     """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
 
@@ -162,11 +172,9 @@ def _turn(cells, c, used, r, tables, counts, g):
         flags = tables.rule_flags[rule]
         if (flags & TOP_ONLY) and not (c & Z):
             continue  # its cells lie below this block
-        if (flags & SCATTERS) and ((r >> SCATTER_SHIFT) & 7) == 0:
-            # scatter: one other cell of the block first (it is on the rule's list too, so
-            # this only reorders the list)
-            t = _transact(cells, c, c ^ (1 + ((r >> (SCATTER_SHIFT + 3)) & 0xFFF) % 7), used,
-                          tables, counts, g)
+        scatter = _scatter_mask(r) if flags & SCATTERS else 0
+        if scatter:
+            t = _transact(cells, c, c ^ scatter, used, tables, counts, g)
             if t >= 0:
                 return t
         for n in range(tables.order_counts[rule]):
@@ -427,18 +435,25 @@ def _next_run(stable, tx, ty, tz, pbit, use_stable):
 
 
 @jit_inline
-def _mark_dirty(dirty, x0, y0, z0, nx, ny, nz) -> None:
-    """Flag every tile within one cell of the block at (x0, y0, z0)."""
+def _mark_dirty(dirty, x0, y0, z_lo, z_hi, nx, ny, nz) -> None:
+    """Flag every tile within one cell of the blocks at (x0, y0) whose cells span z_lo..z_hi
+    (the changed blocks of one column of blocks: between two of them lie fewer cells than a
+    tile, so the span flags the same tiles as the blocks one by one)."""
     tx0, tx1 = max(x0 - 1, 0) // TILE, min(x0 + 2, nx - 1) // TILE
     ty0, ty1 = max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE
-    tz0, tz1 = max(z0 - 1, 0) // TILE, min(z0 + 2, nz - 1) // TILE
-    if tx0 == tx1 and ty0 == ty1 and tz0 == tz1:  # the common case: one tile
-        dirty[tx0, ty0, tz0] = 1
-        return
+    tz0, tz1 = max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE
     for tx in range(tx0, tx1 + 1):
         for ty in range(ty0, ty1 + 1):
             for tz in range(tz0, tz1 + 1):
                 dirty[tx, ty, tz] = 1
+
+
+@jit_inline
+def _bit_span(mask):
+    """The lowest and the highest bit set in a 4-bit ``mask`` (not 0)."""
+    first = _index_of_single_bit(mask & -mask)
+    last = 3 if mask & 8 else (2 if mask & 4 else (1 if mask & 2 else 0))
+    return first, last
 
 
 @jit_parallel
@@ -488,9 +503,9 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                                     tables, counts, paths, g)
                                 count = 1
                             if changed and use_stable:
-                                for j in range(count):
-                                    if _bit(changed, j):
-                                        _mark_dirty(dirty, x0, y0, z0 + 2 * j, nx, ny, nz)
+                                first, last = _bit_span(np.int64(changed))
+                                _mark_dirty(dirty, x0, y0, z0 + 2 * first, z0 + 2 * last + 1,
+                                            nx, ny, nz)
                             bz += count
 
 
