@@ -85,8 +85,10 @@ def memory_floor_ms(grid: np.ndarray) -> float:
     return 1e3 * statistics.median(times)
 
 
-def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
-    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> tuple[float, dict]:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first), and the share of
+    the timed steps' blocks that took each path of the kernel (settled, nothing, fall,
+    general; the same in every run)."""
     results = []
     for _ in range(RUNS):
         sim = make()
@@ -94,13 +96,16 @@ def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
             if each:
                 each(sim)
             sim.step()
+        sim.block_paths(reset=True)
         start = time.perf_counter()
         for _ in range(steps):
             if each:
                 each(sim)
             sim.step()
         results.append((time.perf_counter() - start) / steps)
-    return statistics.median(results)
+    paths = sim.block_paths()
+    total = max(sum(paths.values()), 1)
+    return statistics.median(results), {p: round(n / total, 4) for p, n in paths.items()}
 
 
 def step_rows(sizes, table) -> list[dict]:
@@ -110,14 +115,15 @@ def step_rows(sizes, table) -> list[dict]:
         for threads in (1, 2):
             set_threads(threads)
             progress(f"storm {size}^3, {threads} thread(s)")
-            s = time_steps(lambda: bench_scenes.storm(size, table))
+            s, paths = time_steps(lambda: bench_scenes.storm(size, table))
             cells = size ** 3
             rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s=round(cells / s),
                                cell_updates_per_s_per_core=round(cells / s / threads),
                                memory_floor_ms=round(floor, 3),
-                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -142,10 +148,11 @@ def settled_rows(size, table) -> list[dict]:
                 prepare(sim)
                 return sim
             # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
-            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
+            s, paths = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
-                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -479,6 +486,8 @@ def table_markdown(rows: list[dict]) -> str:
                 continue
             if name.startswith("cell_updates"):
                 value = f"{value / 1e6:.0f} M"
+            elif isinstance(value, dict):  # block_paths: the share of blocks on each path
+                value = ", ".join(f"{p} {100 * share:.0f} %" for p, share in value.items())
             extra.append(f"{name}: {value}")
         target = TARGETS.get((r["bench"], r["size"], r["scene"], r["threads"]))
         figure += f" [{target}]" if target else ""
