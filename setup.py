@@ -26,6 +26,7 @@ setup(
             "cellworld_node = cellworld_ros.ros.node:main",
             "cellworld_bench = cellworld_ros.tools.bench:main",
             "cellworld_picture = cellworld_ros.tools.picture:main",
+            "cellworld = cellworld_ros.cli.main:main",
         ],
     },
 )

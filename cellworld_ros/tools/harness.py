@@ -162,17 +162,22 @@ class Client:
 
     def edit(self, service: str, **params):
         """Call a SetParametersAtomically service with ``params``; the SetParametersResult."""
-        def typed(v):  # rclpy refuses a list mixing ints and floats: make it all floats
-            if isinstance(v, list) and any(isinstance(x, float) for x in v):
-                return [float(x) for x in v]
-            return v
-        request = SetParametersAtomically.Request(parameters=[
-            Parameter(k, value=typed(v)).to_parameter_msg() for k, v in params.items()])
+        request = SetParametersAtomically.Request(parameters=parameter_messages(params))
         return self.call(service, SetParametersAtomically, request).result
 
     def edit_raw(self, service: str, parameters: list[ParameterMsg]):
         request = SetParametersAtomically.Request(parameters=parameters)
         return self.call(service, SetParametersAtomically, request).result
+
+
+def parameter_messages(params: dict) -> list[ParameterMsg]:
+    """``{name: value}`` as typed Parameter messages (a list mixing ints and floats becomes all
+    floats: rclpy refuses mixed lists)."""
+    def typed(v):
+        if isinstance(v, list) and any(isinstance(x, float) for x in v):
+            return [float(x) for x in v]
+        return v
+    return [Parameter(k, value=typed(v)).to_parameter_msg() for k, v in params.items()]
 
 
 def reason_counts(reason: str) -> tuple[int, int, int]:
