@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import control, edit, param, picture, status, worlds
+from . import bag, control, edit, export, param, picture, play, record, replay, status, worlds
 from .errors import CliError
 
 #: The subcommand modules, in the order ``--help`` lists them.
-MODULES = (status, edit, control, worlds, param, picture)
+MODULES = (status, edit, control, worlds, param, picture, record, bag, play, replay, export)
 
 
 def build_parser() -> argparse.ArgumentParser:

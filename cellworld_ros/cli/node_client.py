@@ -56,7 +56,7 @@ class NodeClient:
         if not self.timeout > 0:
             raise CliError(f"--timeout must be a positive number of seconds, got {args.timeout}",
                            code=2)
-        self.client = Client(f"cellworld_cli_{os.getpid()}")
+        self.client = Client(f"cellworld_cli_{os.getpid()}", signal_handlers=False)
         self.ros = self.client.node
 
     def close(self) -> None:

@@ -77,6 +77,11 @@ SPECS: dict[str, Spec] = {
 }
 
 
+def default_worlds_dir() -> Path:
+    """Where snapshots go when ``worlds_dir`` is '' (``$ROS_HOME/cellworld/worlds``)."""
+    return Path(os.environ.get("ROS_HOME", Path.home() / ".ros")) / "cellworld" / "worlds"
+
+
 class ConfigError(Exception):
     """A parameter, scene or element table the node cannot start with."""
 
@@ -154,8 +159,7 @@ def config_from_values(v: dict) -> NodeConfig:
     if not v["frame_id"]:
         raise ConfigError("parameter 'frame_id' must not be empty")
     elements = Path(v["elements_file"]) if v["elements_file"] else config_dir() / "elements.yaml"
-    ros_home = Path(os.environ.get("ROS_HOME", Path.home() / ".ros"))
-    worlds = Path(v["worlds_dir"]) if v["worlds_dir"] else ros_home / "cellworld" / "worlds"
+    worlds = Path(v["worlds_dir"]) if v["worlds_dir"] else default_worlds_dir()
     return NodeConfig(
         scene=v["scene"], world_size=world_size,
         voxel_size=v["voxel_size"] or None, origin=origin,

@@ -20,6 +20,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 ROOT = Path(__file__).resolve().parents[2]  # the checkout (tests and benchmarks run there)
 NODE = Path(sys.executable).parent / "cellworld_node"
@@ -95,9 +96,11 @@ def _ros_literal(value) -> str:
 class Client:
     """A client node spun in a background thread."""
 
-    def __init__(self, name: str = "cellworld_test_client"):
+    def __init__(self, name: str = "cellworld_test_client", signal_handlers: bool = True):
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # without rclpy's handlers, Ctrl-C is Python's KeyboardInterrupt and SIGTERM the caller's
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.ALL
+                   if signal_handlers else SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -110,9 +113,13 @@ class Client:
         while not self._stop and self.context.ok():
             self.executor.spin_once(timeout_sec=0.05)
 
-    def close(self):
+    def stop_spinning(self):
+        """No more callbacks after this returns (what they wrote can be finished)."""
         self._stop = True
         self._thread.join(5)
+
+    def close(self):
+        self.stop_spinning()
         self.node.destroy_node()
         self.executor.shutdown()
         rclpy.try_shutdown(context=self.context)
