@@ -74,7 +74,8 @@ class _Sqlite3File(Sqlite3Writer):
         if compression == CompressionMode.STORAGE:
             raise WriterError("sqlite3 has no storage compression")
         self.path = path / f"{path.name}_0.db3"
-        self.conn = sqlite3.connect(f"file:{self.path}", uri=True)
+        # written from the recorder's spin thread, under the recorder's lock
+        self.conn = sqlite3.connect(f"file:{self.path}", uri=True, check_same_thread=False)
         self.conn.executescript(self.SQLITE_SCHEMA)
         self.cursor = self.conn.cursor()
 

@@ -11,6 +11,7 @@ so ``--help`` and shell completion stay fast.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from . import bag, control, edit, export, param, picture, play, record, replay, status, worlds
@@ -49,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cellworld {args.command}: {exc}", file=sys.stderr)
         return exc.code
     except KeyboardInterrupt:
+        return 0
+    except BrokenPipeError:  # output piped into head and the like: the reader had enough
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 
 

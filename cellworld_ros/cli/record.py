@@ -85,9 +85,12 @@ def plan_topics(node: NodeClient, wanted: list[str]) -> list[Plan]:
         if time.monotonic() > deadline:
             if not names:
                 raise node.unreachable("its topic list")
+            published = _node_topics_or_none(node)
+            if published is None:
+                raise node.unreachable(f"topic {', '.join(missing)}")
             raise CliError(f"no publisher of {', '.join(missing)} after {node.timeout:g} s "
                            f"(looked in {where_looked()}); check the name (the node publishes "
-                           f"{', '.join(_node_topics_or_none(node))})")
+                           f"{', '.join(published) or 'nothing'})")
         time.sleep(0.1)
     plans = []
     for name, publishers in infos.items():
@@ -100,19 +103,22 @@ def plan_topics(node: NodeClient, wanted: list[str]) -> list[Plan]:
     return plans
 
 
-def _node_topics_or_none(node: NodeClient) -> list[str]:
+def _node_topics_or_none(node: NodeClient) -> list[str] | None:
+    """The node's topics, or None where the node is not discovered."""
     try:
-        return _node_topics(node) or ["nothing"]
-    except Exception:  # noqa: BLE001
-        return ["nothing (node not found)"]
+        return _node_topics(node)
+    except Exception:  # noqa: BLE001 - rclpy raises NodeNameNonExistentError
+        return None
 
 
 class Recorder:
     """Raw subscriptions of the planned topics, each message written to the bag at once."""
 
-    def __init__(self, node: NodeClient, bag, plans: list[Plan]) -> None:
+    def __init__(self, node: NodeClient, bag, plans: list[Plan], stop: threading.Event) -> None:
         self.bag = bag
         self.lock = threading.Lock()
+        self.stop = stop
+        self.error: Exception | None = None
         self.started = time.monotonic()
         for plan in plans:
             node.ros.create_subscription(message_class(plan.msgtype), plan.topic,
@@ -121,8 +127,12 @@ class Recorder:
     def _writer_of(self, topic: str):
         def write(data: bytes, info: dict) -> None:
             stamp = info.get("source_timestamp") or time.time_ns()
-            with self.lock:
-                self.bag.write(topic, int(stamp), data)
+            try:
+                with self.lock:
+                    self.bag.write(topic, int(stamp), data)
+            except Exception as exc:  # noqa: BLE001 - ends the recording, reported by _run
+                self.error = self.error or exc
+                self.stop.set()
         return write
 
     def progress(self) -> str:
@@ -157,7 +167,7 @@ def _run(args) -> int:
                     bag.add_topic(plan.topic, plan.msgtype, [bagio.qos_profile(
                         plan.qos.reliable, plan.qos.transient_local, plan.qos.depth)]
                         * plan.offered)
-                recorder = Recorder(node, bag, plans)
+                recorder = Recorder(node, bag, plans, stop)
             except BaseException:
                 bag.abort()
                 raise
@@ -171,6 +181,9 @@ def _run(args) -> int:
             with recorder.lock:
                 bag.close()
             line = recorder.progress()
+            if recorder.error is not None:
+                raise CliError(f"writing {args.output} failed: {recorder.error!r} (the bag is "
+                               f"closed with what was written before: {line})")
     finally:
         signal.signal(signal.SIGTERM, previous)
     print(f"wrote {args.output}: {line}")

@@ -74,14 +74,14 @@ def initial_world(run: Run, table, worlds_dir: Path):
 
 
 def check_seq(run: Run) -> None:
-    """Edits numbered 1, 2, 3... in the run; a gap names the steps around it."""
+    """Edits numbered 1, 2, 3... in the run; a gap is reported at the step of the edit after it
+    (the missing edit acted between the previous edit's step and that one)."""
     expected, previous_step = 1, run.start_step
     for edit in run.edits:
         if edit.seq != expected:
-            where = (f"at step {edit.step}" if previous_step == edit.step else
-                     f"between step {previous_step} and step {edit.step}")
-            raise Mismatch(f"{run.describe()}: seq gap {where}: expected edit seq {expected}, "
-                           f"next recorded is seq {edit.seq} ({edit.service})")
+            raise Mismatch(f"{run.describe()}: seq gap caught at step {edit.step}: expected edit "
+                           f"seq {expected}, next recorded is seq {edit.seq} ({edit.service}); "
+                           f"the edit before acted on step {previous_step}")
         expected, previous_step = expected + 1, edit.step
     if run.edits and run.edits[0].service in RUN_STARTS:
         return
@@ -107,18 +107,42 @@ def apply(simulation: Simulation, edit: Edit) -> None:
 
 
 # -- replaying ---------------------------------------------------------------------------------
-def replay_run(run: Run, worlds_dir: Path) -> str:
-    """Replay one run; a summary line, or Mismatch at the first difference."""
+class OfflineTarget:
+    """A fresh world of the core library, rebuilt from the run's ~/world_info."""
+
+    def __init__(self, run: Run, worlds_dir: Path) -> None:
+        table = table_of(run.info)
+        self.simulation = Simulation(initial_world(run, table, worlds_dir), table)
+
+    @property
+    def step(self) -> int:
+        return self.simulation.world.step
+
+    def start(self, run: Run) -> str:
+        return self.simulation.state_hash()
+
+    def step_to(self, step: int) -> str:
+        self.simulation.step(step - self.simulation.world.step)
+        return self.simulation.state_hash()
+
+    def apply(self, edit: Edit) -> str:
+        apply(self.simulation, edit)
+        return self.simulation.state_hash()
+
+
+def check_run(run: Run, target) -> str:
+    """Drive ``target`` through the run and compare every hash; a summary line, or Mismatch
+    at the first difference. A /diagnostics hash of step S may have been taken before or
+    after any of the edits at step S, so it must equal one of those states."""
     check_seq(run)
-    table = table_of(run.info)
-    simulation = Simulation(initial_world(run, table, worlds_dir), table)
     edits = run.edits
+    digest = target.start(run)
     if edits and edits[0].service in RUN_STARTS:
         start, edits = edits[0], edits[1:]
-        if simulation.state_hash() != start.state_hash:
+        if digest != start.state_hash:
             raise Mismatch(f"{run.describe()}: state differs at step {start.step}: after "
                            f"{start.service} (seq 1) recorded {start.state_hash}, rebuilt "
-                           f"{simulation.state_hash()}")
+                           f"{digest}")
     hashes = defaultdict(set)
     for step, digest in run.hashes:
         if step >= run.start_step:
@@ -128,19 +152,17 @@ def replay_run(run: Run, worlds_dir: Path) -> str:
         by_step[edit.step].append(edit)
     checked = 0
     for step in sorted(set(hashes) | set(by_step)):
-        if step < simulation.world.step:
+        if step < target.step:
             first = by_step[step][0] if by_step[step] else None
             raise Mismatch(f"{run.describe()}: edit seq {first.seq if first else '?'} acts on "
-                           f"step {step}, before the run's step {simulation.world.step}")
-        simulation.step(step - simulation.world.step)
-        seen = {simulation.state_hash()}
+                           f"step {step}, before the run's step {target.step}")
+        seen = {target.step_to(step)}
         for edit in by_step[step]:
             try:
-                apply(simulation, edit)
+                digest = target.apply(edit)
             except CellworldError as exc:
                 raise Mismatch(f"{run.describe()}: edit seq {edit.seq} ({edit.service}) at step "
                                f"{step} cannot be re-applied: {exc}") from None
-            digest = simulation.state_hash()
             if digest != edit.state_hash:
                 raise Mismatch(f"{run.describe()}: state differs at step {step}: after edit seq "
                                f"{edit.seq} ({edit.service}) recorded {edit.state_hash}, "
@@ -153,7 +175,7 @@ def replay_run(run: Run, worlds_dir: Path) -> str:
                                f"recorded {digest}, replayed {' or '.join(sorted(seen))}")
             checked += 1
     return (f"{run.describe()}: {len(run.edits)} edits, {checked} hashes checked, up to step "
-            f"{simulation.world.step}: identical")
+            f"{target.step}: identical")
 
 
 def _run(args) -> int:
@@ -163,13 +185,15 @@ def _run(args) -> int:
     if bag.skipped_edits:
         print(f"skipped {bag.skipped_edits} edits recorded before the first ~/world_info")
     if args.live:
-        from .replay_live import replay_live
-        for run in bag.runs:
-            print(replay_live(args, run), flush=True)
+        from .node_client import NodeClient
+        from .replay_live import LiveTarget
+        with NodeClient(args) as node:
+            for run in bag.runs:
+                print(check_run(run, LiveTarget(node, run)), flush=True)
     else:
         from ..ros.parameters import default_worlds_dir
         worlds_dir = args.worlds_dir or default_worlds_dir()
         for run in bag.runs:
-            print(replay_run(run, worlds_dir), flush=True)
+            print(check_run(run, OfflineTarget(run, worlds_dir)), flush=True)
     print(f"replay of {args.bag}: {len(bag.runs)} runs, every hash identical")
     return 0

@@ -1,0 +1,62 @@
+"""Recording and playback that need a node of their own (nothing else publishing)."""
+
+from __future__ import annotations
+
+import time
+
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from cellworld_ros.ros.node import EDITS_QOS
+from cellworld_ros.tools.harness import Client
+
+from conftest import STORE, Recording, cellworld, rosbags_messages, start_node
+
+DEEP_LATCHED = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_all_1000_latched_edits_are_captured(tmp_path):
+    with start_node(tmp_path / "worlds", max_edit_cells=10) as process, Client() as c:
+        for n in range(1010):
+            assert c.edit("/cellworld/spawn", cells=[n % 16, (n // 16) % 16, 15],
+                          element="sand", mode="replace").successful
+        bag = tmp_path / "latched"
+        recording = Recording(bag, "--quiet", "~/edits")
+        code, _, err = recording.stop()
+        process.stop()
+    assert code == 0, err
+    edits = [STORE.deserialize_cdr(d, "rcl_interfaces/msg/ParameterEvent")
+             for d in rosbags_messages(bag)["/cellworld/edits"]]
+    seqs = [next(p.value.integer_value for p in e.changed_parameters if p.name == "seq")
+            for e in edits]
+    assert seqs == list(range(11, 1011))
+
+
+
+
+def test_play_republishes_the_recording(tmp_path):
+    bag = tmp_path / "toplay"
+    with start_node(tmp_path / "worlds", points_rate_hz=2.0) as process, Client() as c:
+        assert c.edit("/cellworld/spawn", box=[0.1, 0.1, 0.1, 0.5, 0.5, 0.5],
+                      element="stone").successful
+        recording = Recording(bag, "--quiet")
+        time.sleep(1.0)
+        code, _, err = recording.stop()
+        assert code == 0, err
+        process.stop()  # from here on only play publishes
+    recorded = rosbags_messages(bag)
+    with Client("cellworld_play_listener") as listener:
+        edits = listener.collect("/cellworld/edits", ParameterEvent, qos=EDITS_QOS, raw=True)
+        infos = listener.collect("/cellworld/world_info", String, raw=True)
+        clocks = listener.collect("/clock", Clock, qos=DEEP_LATCHED, raw=True)
+        result = cellworld("play", str(bag), "--rate", "4")
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.splitlines()[-1].startswith(
+            f"played {sum(map(len, recorded.values()))} messages")
+        listener.wait_for(clocks, count=len(recorded["/clock"]), timeout=10)
+    assert [bytes(m) for m in edits] == recorded["/cellworld/edits"]
+    assert [bytes(m) for m in infos] == recorded["/cellworld/world_info"]
+    assert [bytes(m) for m in clocks] == recorded["/clock"]
