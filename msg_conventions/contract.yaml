@@ -31,4 +31,5 @@ standard_services:
   - {name: /cellworld/list_parameters, type: rcl_interfaces/srv/ListParameters}
   - {name: /cellworld/set_parameters, type: rcl_interfaces/srv/SetParameters}
   - {name: /cellworld/set_parameters_atomically, type: rcl_interfaces/srv/SetParametersAtomically}
-# Not yet offered: cameras (~/camera/<name>/...) and the package's own recorder.
+# Not yet offered: cameras (~/camera/<name>/...).
+# cellworld record (cellworld_ros/cli) reads the depths above: discovery does not report them.

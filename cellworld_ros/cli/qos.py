@@ -2,9 +2,11 @@
 
 Reliable unless a publisher is best effort; transient local only when every publisher is (so
 that latched messages published before the recorder started are captured). DDS discovery does
-not report a publisher's depth, so the depth is the one the node's contract documents
-(``msg_conventions/contract.yaml``: 1000 for ``~/edits``, so all 1000 latched edits arrive,
-not rosbag2's default 10), else ``UNDOCUMENTED_DEPTH``.
+not report a publisher's depth, so the offered depth is the one the node's contract documents
+(``msg_conventions/contract.yaml``: 1000 for ``~/edits``), else ``UNDOCUMENTED_DEPTH``. The
+subscription keeps at least ``MIN_QUEUE`` messages: a depth-1 queue drops a message whenever two
+arrive while the recorder writes a large one; it keeps the publisher's depth where that is more,
+so that all 1000 latched edits arrive (not rosbag2's default 10).
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..ros.paths import share_dir
 
-#: Depth for a topic the contract does not list: deep enough that a burst is not dropped.
-UNDOCUMENTED_DEPTH = 100
+#: Offered depth assumed for a topic the contract does not list.
+UNDOCUMENTED_DEPTH = 10
+#: The least depth of a recorder's subscription: a burst while a large message is written fits.
+MIN_QUEUE = 100
 CONTRACT_NODE = "/cellworld"
 
 
@@ -26,11 +30,12 @@ CONTRACT_NODE = "/cellworld"
 class TopicQos:
     reliable: bool
     transient_local: bool
-    depth: int
+    depth: int  # the publisher's (offered) depth
 
     def profile(self) -> QoSProfile:
+        """The recorder's subscription."""
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=self.depth,
+            history=HistoryPolicy.KEEP_LAST, depth=max(self.depth, MIN_QUEUE),
             reliability=ReliabilityPolicy.RELIABLE if self.reliable else
             ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if self.transient_local else

@@ -331,6 +331,13 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+def _record_rows(quick: bool) -> list[dict]:
+    from .bench_record import record_rows
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return record_rows(quick, record)
+
+
 # -- output ---------------------------------------------------------------------------------
 
 def table_markdown(rows: list[dict]) -> str:
@@ -345,13 +352,14 @@ def table_markdown(rows: list[dict]) -> str:
                ("service", 128, "stepping", 2): "<= step + 2 ms",
                ("service", 128, "island_100hz_load", 2): "<= 5 % slower"}
     for r in rows:
-        for unit in ("steps_per_s", "ms", "mb"):
+        for unit in ("steps_per_s", "ms", "mb", "dropped"):
             if r.get(unit) is not None:
                 figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
                 break
         extra = []
         for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
-                    "slowdown_percent", "voxels", "delivered", "ms_per_step", "what"):
+                    "slowdown_percent", "voxels", "delivered", "ms_per_step", "points_hz",
+                    "mb_per_s", "cpu_share", "clock_steps_missing", "what"):
             if r.get(key) is not None:
                 value = f"{r[key] / 1e6:.0f} M" if key == "cell_updates_per_s_per_core" else r[key]
                 extra.append(f"{key}: {value}")
@@ -375,14 +383,15 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node"], action="append",
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "record"],
+                        action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node"]
+    order = ["step", "settled", "startup", "node", "record"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -391,8 +400,9 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
-               "startup": startup_rows, "node": lambda: node_rows(args.quick)}
-    for group in ("step", "settled", "startup", "node"):
+               "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "record": lambda: _record_rows(args.quick)}
+    for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
     if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
