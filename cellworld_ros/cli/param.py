@@ -94,8 +94,5 @@ def _as_declared(value, declared: int, text: str, types):
 
 
 def _show(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_show(v) for v in value) + "]"
-    return str(value)
+    from ..tools.harness import ros_literal
+    return ros_literal(value, ", ")

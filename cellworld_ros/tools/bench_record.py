@@ -106,8 +106,8 @@ def record_rows(quick: bool, record) -> list[dict]:
             recorded={t: v["recorded"] for t, v in figures["topics"].items()},
             what=f"cellworld record, every topic, {figures['window_s']:.0f} s window; drops "
                  f"= node's publish count - recorded"))
-        best = None
-        for rate in ((2.0, 5.0) if quick else (2.0, 5.0, 10.0, 20.0)):
+        best, tried = None, []
+        for rate in ((2.0, 5.0) if quick else (2.0, 3.0, 4.0, 5.0, 10.0)):
             print(f"[bench] recorder: 1M voxels, clouds at {rate} Hz", file=sys.stderr)
             bag = Path(folder) / f"million_{rate:g}"
             with NodeProcess({"scene": "empty_box", "world_size": [128, 128, 64],
@@ -125,8 +125,12 @@ def record_rows(quick: bool, record) -> list[dict]:
             achieved = points["published"] / max(figures["window_s"], 1e-9)
             row = {"rate_hz": rate, "achieved_hz": round(achieved, 2), "dropped": _dropped(figures),
                    "mb_per_s": round(figures["mb_per_s"], 1),
-                   "cpu_share": round(run["cpu_share"], 3)}
+                   "cpu_share": round(run["cpu_share"], 3),
+                   "dropped_by_topic": {t: v["published"] - v["recorded"]
+                                        for t, v in figures["topics"].items()
+                                        if v["published"] != v["recorded"]}}
             print(f"[bench]   {row}", file=sys.stderr)
+            tried.append(row)
             for leftover in bag.iterdir():
                 leftover.unlink()
             if row["dropped"] and best is not None:
@@ -137,7 +141,7 @@ def record_rows(quick: bool, record) -> list[dict]:
         rows.append(record(
             "record", 128, "million_voxels_cloud", 2, points_hz=best["achieved_hz"],
             configured_hz=best["rate_hz"], mb_per_s=best["mb_per_s"],
-            cpu_share=best["cpu_share"], dropped=best["dropped"],
+            cpu_share=best["cpu_share"], dropped=best["dropped"], tried=tried,
             what="highest ~/points rate of a 1,048,576-voxel world recorded without a drop "
                  "(20 MB clouds); dropped > 0: even the lowest rate tried dropped"))
     return rows

@@ -37,7 +37,7 @@ class NodeProcess:
         if params_file:
             args += ["--params-file", str(params_file)]
         for key, value in (params or {}).items():
-            args += ["-p", f"{key}:={_ros_literal(value)}"]
+            args += ["-p", f"{key}:={ros_literal(value)}"]
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cellworld-node-{os.getpid()}-{time.time_ns()}.log"
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
@@ -85,11 +85,12 @@ def _brief(msg) -> str:
     return type(msg).__name__
 
 
-def _ros_literal(value) -> str:
+def ros_literal(value, separator: str = ",") -> str:
+    """A parameter value as ROS writes it on a command line (``true``, ``[1,2]``)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_ros_literal(v) for v in value) + "]"
+        return "[" + separator.join(ros_literal(v, separator) for v in value) + "]"
     return str(value)
 
 

@@ -27,9 +27,13 @@ STORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def cellworld(*args: str, timeout: float = 60.0, **kwargs) -> subprocess.CompletedProcess:
-    """Run ``cellworld ARGS``; its exit code, stdout and stderr."""
-    return subprocess.run([str(CELLWORLD), *args], capture_output=True, text=True,
-                          timeout=timeout, env=kwargs.pop("env", os.environ.copy()), **kwargs)
+    """Run ``cellworld ARGS``; its exit code, stdout and stderr (less Fast DDS's own log lines,
+    which it prints on stdout, for example about shared-memory ports of killed processes)."""
+    result = subprocess.run([str(CELLWORLD), *args], capture_output=True, text=True,
+                            timeout=timeout, env=kwargs.pop("env", os.environ.copy()), **kwargs)
+    result.stdout = "".join(line for line in result.stdout.splitlines(keepends=True)
+                            if "RTPS_" not in line)
+    return result
 
 
 def start_node(worlds: Path, **params) -> NodeProcess:

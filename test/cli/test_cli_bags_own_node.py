@@ -7,6 +7,7 @@ import time
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 from cellworld_ros.ros.node import EDITS_QOS
@@ -39,24 +40,33 @@ def test_all_1000_latched_edits_are_captured(tmp_path):
 
 def test_play_republishes_the_recording(tmp_path):
     bag = tmp_path / "toplay"
-    with start_node(tmp_path / "worlds", points_rate_hz=2.0) as process, Client() as c:
+    with start_node(tmp_path / "worlds", start_paused=False, step_rate_hz=20.0,
+                    points_rate_hz=2.0) as process, Client() as c:
         assert c.edit("/cellworld/spawn", box=[0.1, 0.1, 0.1, 0.5, 0.5, 0.5],
                       element="stone").successful
         recording = Recording(bag, "--quiet")
-        time.sleep(1.0)
+        time.sleep(1.5)
         code, _, err = recording.stop()
         assert code == 0, err
         process.stop()  # from here on only play publishes
     recorded = rosbags_messages(bag)
+    assert len(recorded["/clock"]) > 10
     with Client("cellworld_play_listener") as listener:
         edits = listener.collect("/cellworld/edits", ParameterEvent, qos=EDITS_QOS, raw=True)
         infos = listener.collect("/cellworld/world_info", String, raw=True)
+        clouds = listener.collect("/cellworld/points", PointCloud2, raw=True)
         clocks = listener.collect("/clock", Clock, qos=DEEP_LATCHED, raw=True)
-        result = cellworld("play", str(bag), "--rate", "4")
+        result = cellworld("play", str(bag), "--rate", "2", "--delay", "2")
         assert result.returncode == 0, result.stderr
         assert result.stdout.splitlines()[-1].startswith(
             f"played {sum(map(len, recorded.values()))} messages")
-        listener.wait_for(clocks, count=len(recorded["/clock"]), timeout=10)
+        listener.wait_for(clocks, where=lambda m: bytes(m) == recorded["/clock"][-1], timeout=10)
+        listener.wait_for(clouds, where=lambda m: bytes(m) == recorded["/cellworld/points"][-1],
+                          timeout=10)
     assert [bytes(m) for m in edits] == recorded["/cellworld/edits"]
     assert [bytes(m) for m in infos] == recorded["/cellworld/world_info"]
-    assert [bytes(m) for m in clocks] == recorded["/clock"]
+    # /clock is offered with depth 1 as recorded: a slow subscriber may miss one, never get
+    # one out of order or one that was not recorded
+    got = [bytes(m) for m in clocks]
+    positions = [recorded["/clock"].index(m) for m in got]
+    assert positions == sorted(positions) and len(got) > len(recorded["/clock"]) // 2

@@ -169,7 +169,8 @@ def test_watch_piped_prints_one_line_per_update_until_interrupted(node):
     proc = subprocess.Popen([str(CELLWORLD), "watch"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        first, second = proc.stdout.readline(), proc.stdout.readline()
+        lines = (line for line in proc.stdout if "RTPS_" not in line)  # Fast DDS logs here too
+        first, second = next(lines), next(lines)
         assert first.startswith("step ") and second.startswith("step ")
         proc.send_signal(signal.SIGINT)
         assert proc.wait(20) == 0, proc.stderr.read()

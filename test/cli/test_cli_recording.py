@@ -311,3 +311,24 @@ def test_replay_live_refuses_another_world(recorded_run, node, tmp_path):
     result = cellworld("replay", "--live", str(other))
     assert result.returncode == 1, result.stdout
     assert "refused" in result.stderr and "world_size differ" in result.stderr
+
+
+def test_a_run_from_load_world_takes_its_snapshot_from_the_worlds_dir(node, client, tmp_path):
+    assert client.edit("/cellworld/save_world", name="snap_a").successful
+    bag = tmp_path / "loaded"
+    recording = Recording(bag, "--quiet")
+    assert client.edit("/cellworld/load_world", name="snap_a").successful
+    random_edits(client, random.Random(5), 3)
+    time.sleep(1.2)
+    code, _, err = recording.stop()
+    assert code == 0, err
+    result = cellworld("replay", str(bag), "--worlds-dir", str(node.worlds))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "snapshot 'snap_a'" in result.stdout and "every hash identical" in result.stdout
+    result = cellworld("replay", str(bag), "--worlds-dir", str(tmp_path))
+    assert result.returncode == 1
+    assert "needs snapshot 'snap_a', not found in" in result.stderr
+    assert client.edit("/cellworld/save_world", name="snap_a").successful  # another state now
+    result = cellworld("replay", str(bag), "--worlds-dir", str(node.worlds))
+    assert result.returncode == 1
+    assert "snapshot 'snap_a'" in result.stderr and "is not the one loaded" in result.stderr
