@@ -451,6 +451,13 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+def _record_rows(quick: bool) -> list[dict]:
+    from .bench_record import record_rows
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return record_rows(quick, record)
+
+
 # -- output ---------------------------------------------------------------------------------
 
 #: The targets of docs/performance.md, by (bench, size, scene, threads).
@@ -467,7 +474,8 @@ TARGETS = {
     ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
 }
 #: Figure keys, in the order a row's main figure is picked; units as the table writes them.
-FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB"}
+FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB",
+           "dropped": "dropped"}
 _NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
 
 
@@ -509,7 +517,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak"],
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "record"],
                         action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
@@ -517,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node", "soak"]
+    order = ["step", "settled", "startup", "node", "soak", "record"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -527,7 +535,8 @@ def main(argv: list[str] | None = None) -> int:
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
-               "soak": lambda: soak_rows(args.quick)}
+               "soak": lambda: soak_rows(args.quick),
+               "record": lambda: _record_rows(args.quick)}
     for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
