@@ -1,0 +1,291 @@
+"""The default renderer: an Amanatides-Woo voxel traversal straight on the grid (numba).
+
+Each pixel's ray is clipped to the world's box and walks the cells it crosses, one face at a
+time, until it meets a non-vacuum cell. Rays cross air fast through a coarse grid of
+``2**COARSE_SHIFT`` cubes of cells holding each block's Chebyshev distance to the nearest block
+with matter: from a block at distance d the ray jumps straight out of the cube of empty blocks
+of radius d - 1 around it. A second walk, from the centre of the face hit toward the light,
+gives the face's shadow; it is remembered per face until the world changes. A change of the
+world costs one pass over the grid (the coarse distances), nothing more.
+
+All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
+that its optical z component is one metre, so the parameter of a hit is its depth in metres.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ..core.jit import jit_inline, jit_parallel
+from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
+
+COARSE_SHIFT = 2  # 4^3 blocks
+#: Distances (in blocks) are counted up to this; farther is as good as this far.
+MAX_SKIP = 15
+
+
+@jit_parallel
+def _coarse_occupancy(grid, shift, coarse) -> None:
+    nx, ny, nz = grid.shape
+    cx, cy, cz = coarse.shape
+    for b in prange(cx):
+        for c in range(cy):
+            for d in range(cz):
+                filled = 0
+                for i in range(b << shift, min((b + 1) << shift, nx)):
+                    for j in range(c << shift, min((c + 1) << shift, ny)):
+                        for k in range(d << shift, min((d + 1) << shift, nz)):
+                            if grid[i, j, k] != 0:
+                                filled = 1
+                                break
+                        if filled:
+                            break
+                    if filled:
+                        break
+                coarse[b, c, d] = 0 if filled else MAX_SKIP + 1
+
+
+@jit_parallel
+def _chebyshev_last_axis(src, dst) -> None:
+    """One axis of the capped Chebyshev distance transform, along the last axis:
+    dst[.., x] = min over y of max(|x - y|, src[.., y])."""
+    n0, n1, n = src.shape
+    for a in prange(n0):
+        for b in range(n1):
+            for x in range(n):
+                best = src[a, b, x]
+                for y in range(max(0, x - MAX_SKIP), min(n, x + MAX_SKIP + 1)):
+                    value = max(abs(x - y), src[a, b, y])
+                    if value < best:
+                        best = value
+                dst[a, b, x] = best
+
+
+def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
+    """Per ``2**shift`` cube of cells, the Chebyshev distance in blocks to the nearest block
+    holding matter (0: this one holds some; at most ``MAX_SKIP + 1``). A ray in a block at
+    distance d may jump out of the cube of blocks of radius d - 1 around it: all air."""
+    block = 1 << shift
+    field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
+    _coarse_occupancy(grid, shift, field)
+    for axis in range(3):
+        moved = np.ascontiguousarray(np.moveaxis(field, axis, 2))
+        out = np.empty_like(moved)
+        _chebyshev_last_axis(moved, out)
+        field = np.moveaxis(out, 2, axis)
+    return np.ascontiguousarray(field)
+
+
+@jit_inline
+def _clampi(value, lo, hi):
+    return lo if value < lo else (hi if value > hi else value)
+
+
+@jit_inline
+def _next_boundary(cell, step, p, inv):
+    """Ray parameter of the next cell face crossed along one axis (``inv`` = 1 / direction)."""
+    if step == 0:
+        return math.inf
+    return ((cell + 1 if step > 0 else cell) - p) * inv
+
+
+@jit_inline
+def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
+    """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
+
+    element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
+    """
+    nx, ny, nz = grid.shape
+    sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
+    sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
+    sz = 1 if dz > 0.0 else (-1 if dz < 0.0 else 0)
+    # divisions once per ray: every crossing below is a multiplication
+    ix = 1.0 / dx if sx != 0 else 0.0
+    iy = 1.0 / dy if sy != 0 else 0.0
+    iz = 1.0 / dz if sz != 0 else 0.0
+    # clip to the box [0, n]^3 (slabs)
+    t0, t1, entry = 0.0, math.inf, -1
+    if dx == 0.0:
+        if px < 0.0 or px > nx:
+            return math.inf, 0, 0, 0, 0, 0
+    else:
+        a, b = -px * ix, (nx - px) * ix
+        lo, hi = min(a, b), max(a, b)
+        if lo > t0:
+            t0, entry = lo, 0
+        t1 = min(t1, hi)
+    if dy == 0.0:
+        if py < 0.0 or py > ny:
+            return math.inf, 0, 0, 0, 0, 0
+    else:
+        a, b = -py * iy, (ny - py) * iy
+        lo, hi = min(a, b), max(a, b)
+        if lo > t0:
+            t0, entry = lo, 1
+        t1 = min(t1, hi)
+    if dz == 0.0:
+        if pz < 0.0 or pz > nz:
+            return math.inf, 0, 0, 0, 0, 0
+    else:
+        a, b = -pz * iz, (nz - pz) * iz
+        lo, hi = min(a, b), max(a, b)
+        if lo > t0:
+            t0, entry = lo, 2
+        t1 = min(t1, hi)
+    if t0 > t1:
+        return math.inf, 0, 0, 0, 0, 0
+    t = t0
+    i = _clampi(int(math.floor(px + t * dx)), 0, nx - 1)
+    j = _clampi(int(math.floor(py + t * dy)), 0, ny - 1)
+    k = _clampi(int(math.floor(pz + t * dz)), 0, nz - 1)
+    normal = 0
+    if entry == 0:
+        i, normal = (0 if sx > 0 else nx - 1), -sx
+    elif entry == 1:
+        j, normal = (0 if sy > 0 else ny - 1), -2 * sy
+    elif entry == 2:
+        k, normal = (0 if sz > 0 else nz - 1), -3 * sz
+    tdx = abs(ix) if sx != 0 else math.inf
+    tdy = abs(iy) if sy != 0 else math.inf
+    tdz = abs(iz) if sz != 0 else math.inf
+    tmx = _next_boundary(i, sx, px, ix)
+    tmy = _next_boundary(j, sy, py, iy)
+    tmz = _next_boundary(k, sz, pz, iz)
+    block = 1 << shift
+    while True:
+        bi, bj, bk = i >> shift, j >> shift, k >> shift
+        reach = coarse[bi, bj, bk]
+        if reach != 0:
+            # a cube of empty blocks around this one: jump to the face where the ray leaves it
+            r = reach - 1
+            lx, ly, lz = (bi - r) * block, (bj - r) * block, (bk - r) * block
+            hx, hy, hz = (bi + r + 1) * block, (bj + r + 1) * block, (bk + r + 1) * block
+            ex = hx if sx > 0 else lx
+            ey = hy if sy > 0 else ly
+            ez = hz if sz > 0 else lz
+            ux = (ex - px) * ix if sx != 0 else math.inf
+            uy = (ey - py) * iy if sy != 0 else math.inf
+            uz = (ez - pz) * iz if sz != 0 else math.inf
+            if ux <= uy and ux <= uz:
+                t = ux
+                i = ex if sx > 0 else ex - 1
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                normal = -sx
+            elif uy <= uz:
+                t = uy
+                j = ey if sy > 0 else ey - 1
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                normal = -2 * sy
+            else:
+                t = uz
+                k = ez if sz > 0 else ez - 1
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
+                normal = -3 * sz
+            if i < 0 or i >= nx or j < 0 or j >= ny or k < 0 or k >= nz:
+                return math.inf, 0, 0, 0, 0, 0
+            tmx = _next_boundary(i, sx, px, ix)
+            tmy = _next_boundary(j, sy, py, iy)
+            tmz = _next_boundary(k, sz, pz, iz)
+            continue
+        e = grid[i, j, k]
+        if e != 0:
+            return t, e, normal, i, j, k
+        if tmx <= tmy and tmx <= tmz:
+            t, i, normal = tmx, i + sx, -sx
+            if i < 0 or i >= nx:
+                return math.inf, 0, 0, 0, 0, 0
+            tmx += tdx
+        elif tmy <= tmz:
+            t, j, normal = tmy, j + sy, -2 * sy
+            if j < 0 or j >= ny:
+                return math.inf, 0, 0, 0, 0, 0
+            tmy += tdy
+        else:
+            t, k, normal = tmz, k + sz, -3 * sz
+            if k < 0 or k >= nz:
+                return math.inf, 0, 0, 0, 0, 0
+            tmz += tdz
+
+
+@jit_inline
+def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
+    """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
+    face's centre, remembered in ``shadows`` (bit f: known, bit f + 8: lit; f = the face)."""
+    a = abs(normal) - 1
+    face = 2 * a + (1 if normal > 0 else 0)
+    known, lit_bit = np.uint16(1 << face), np.uint16(1 << (face + 8))
+    word = shadows[i, j, k]
+    if word & known:
+        return (word & lit_bit) != 0
+    s = 0.5 + SHADOW_OFFSET if normal > 0 else -0.5 - SHADOW_OFFSET
+    hx = i + 0.5 + (s if a == 0 else 0.0)
+    hy = j + 0.5 + (s if a == 1 else 0.0)
+    hz = k + 0.5 + (s if a == 2 else 0.0)
+    blocker = _cast(grid, coarse, shift, hx, hy, hz, light[0], light[1], light[2])[1]
+    lit = blocker == 0
+    # another thread may set another face's bits of this cell at once: a lost update only
+    # means that face is cast again, never a wrong answer
+    shadows[i, j, k] = shadows[i, j, k] | known | (lit_bit if lit else np.uint16(0))
+    return lit
+
+
+@jit_parallel
+def _render(grid, coarse, shift, shadows, cam, rot, f, cx, cy, light, colors, table, background,
+            rgb, depth, labels) -> None:
+    h, w = depth.shape
+    px, py, pz = cam[0], cam[1], cam[2]
+    for v in prange(h):
+        oy = (v - cy) / f
+        for u in range(w):
+            ox = (u - cx) / f
+            # world direction (optical z = 1 metre), in cells per metre
+            dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
+            dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
+            dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
+            t, e, normal, i, j, k = _cast(grid, coarse, shift, px, py, pz, dx, dy, dz)
+            labels[v, u] = e
+            depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
+            lit = False
+            if e != 0 and normal != 0:
+                lit = _lit(grid, coarse, shift, shadows, i, j, k, normal, light)
+            shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+
+
+class TraversalRenderer:
+    """Voxel traversal on the grid; keeps the coarse grid of the last world version seen."""
+
+    name = "traversal"
+
+    def __init__(self) -> None:
+        self._version: object = None
+        self._coarse: np.ndarray | None = None
+        self._shadows: np.ndarray | None = None  # per cell and face: shadow known, lit
+        self._table = shade_table()
+
+    def render(self, scene, camera):
+        from .renderers import Frame
+        if self._coarse is None or scene.version is None or scene.version != self._version:
+            self._coarse = skip_distances(scene.grid)
+            if self._shadows is None or self._shadows.shape != scene.grid.shape:
+                self._shadows = np.zeros(scene.grid.shape, np.uint16)
+            else:
+                self._shadows.fill(0)
+            self._version = scene.version
+        k = camera.intrinsics
+        voxel = float(scene.voxel_size)
+        origin = np.asarray(scene.origin, np.float64)
+        cam = (np.asarray(camera.pose.position, np.float64) - origin) / voxel
+        rot = camera.pose.rotation() / voxel  # world metres -> cells
+        rgb = np.empty((k.height, k.width, 3), np.uint8)
+        depth = np.empty((k.height, k.width), np.float32)
+        labels = np.empty((k.height, k.width), np.uint8)
+        _render(scene.grid, self._coarse, COARSE_SHIFT, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
+                k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
+                BACKGROUND, rgb, depth, labels)
+        return Frame(rgb, depth, labels)
