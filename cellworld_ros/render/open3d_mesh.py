@@ -72,13 +72,14 @@ class Open3DRenderer:
         self._cells = self._ids = self._normals = None
 
     def _prepare(self, scene: VoxelScene) -> None:
-        if self._scene is not None and scene.version is not None and scene.version == self._version:
+        key = (scene.version, scene.grid.shape)
+        if self._scene is not None and scene.version is not None and key == self._version:
             return
         vertices, triangles, self._cells, self._ids, self._normals = face_mesh(scene)
         self._scene = o3d.t.geometry.RaycastingScene()
         if len(triangles):
             self._scene.add_triangles(o3d.core.Tensor(vertices), o3d.core.Tensor(triangles))
-        self._version = scene.version
+        self._version = key
 
     def render(self, scene: VoxelScene, camera: Camera) -> Frame:
         self._prepare(scene)

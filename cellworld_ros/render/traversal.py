@@ -270,13 +270,14 @@ class TraversalRenderer:
 
     def render(self, scene, camera):
         from .renderers import Frame
-        if self._coarse is None or scene.version is None or scene.version != self._version:
+        key = (scene.version, scene.grid.shape)
+        if self._coarse is None or scene.version is None or key != self._version:
             self._coarse = skip_distances(scene.grid)
             if self._shadows is None or self._shadows.shape != scene.grid.shape:
                 self._shadows = np.zeros(scene.grid.shape, np.uint16)
             else:
                 self._shadows.fill(0)
-            self._version = scene.version
+            self._version = key
         k = camera.intrinsics
         voxel = float(scene.voxel_size)
         origin = np.asarray(scene.origin, np.float64)
