@@ -175,3 +175,21 @@ class Camera:
         p = self.pose.rotation().T @ (_finite(point, 3, "point") - np.array(self.pose.position))
         k = self.intrinsics
         return (k.f * p[0] / p[2] + k.cx, k.f * p[1] / p[2] + k.cy, float(p[2]))
+
+
+#: The default view of a world: from above its (+x, +y) corner, as the isometric picture.
+FRAMING_DIRECTION = np.array([1.0, 1.0, 0.9])
+FRAMING_TARGET_HEIGHT = 0.15  # of the box's height: where the view is aimed
+
+
+def framing(low, high, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """(position, look_at) of a camera that frames the box from ``low`` to ``high``: it looks
+    at a point above the floor's centre, from above the (+x, +y) corner, far enough that the
+    box's floor fits the image width."""
+    low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+    size = high - low
+    target = np.array([*(low[:2] + size[:2] / 2), low[2] + FRAMING_TARGET_HEIGHT * size[2]])
+    half_width = 0.5 * float(np.hypot(size[0], size[1]))
+    distance = half_width / math.tan(math.radians(intrinsics.fov_deg) / 2) * 1.4
+    direction = FRAMING_DIRECTION / np.linalg.norm(FRAMING_DIRECTION)
+    return target + distance * direction, target

@@ -65,3 +65,16 @@ def camera_cell(scene: VoxelScene, camera: Camera) -> tuple[int, int, int] | Non
     if (cell < 0).any() or (cell >= np.array(scene.grid.shape)).any():
         return None
     return tuple(int(c) for c in cell)
+
+
+class RendererPool:
+    """One renderer of each kind, made on first use (so Open3D is imported only when a camera
+    asks for it). Like the renderers, for one thread."""
+
+    def __init__(self) -> None:
+        self._made: dict[str, Renderer] = {}
+
+    def get(self, name: str) -> Renderer:
+        if name not in self._made:
+            self._made[name] = make_renderer(name)
+        return self._made[name]

@@ -15,6 +15,7 @@ import os
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,6 +25,9 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import CameraInfo, Image
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -31,10 +35,16 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, Simulation, set_threads, threading_layer
+from ..render.camera import CameraError, Intrinsics, framing
+from ..render.renderers import RendererPool, VoxelScene
 from ..render.voxels import centres_by_element
 from . import messages, parameters, requests
 from .faults import STEPPING, Faults
 from .outputs import Outputs
+from .cameras import messages as camera_messages
+from .cameras.poses import pose_from_message
+from .cameras.schedule import CameraState
+from .cameras.settings import changed_settings, settings_from_values, split_camera_parameter
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
@@ -85,6 +95,11 @@ class CellworldNode(Node):
         self.outputs.add("edits", ParameterEvent, "~/edits", EDITS_QOS)
         self.outputs.add("clock", Clock, "/clock", LATCHED)
         self.outputs.add("diagnostics", DiagnosticArray, "/diagnostics", 10)
+        self.cameras = self._declare_cameras()
+        self._renderers = RendererPool()  # used on the view thread only
+        self._camera_timers: dict = {}
+        for name in self.cameras:
+            self._wire_camera(name)
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._service(self._spawn))
@@ -108,6 +123,8 @@ class CellworldNode(Node):
         self._publish_clock()
         self._publish_points(force=True)
         self._publish_markers(force=True)
+        for name in self.cameras:
+            self._publish_camera_pose(name)
         w = self.served.state
         self.get_logger().info(
             f"scene {self.served.scene.name!r}: {list(w.shape)} cells of {w.voxel_size} m, "
@@ -116,12 +133,13 @@ class CellworldNode(Node):
 
     # -- plumbing ----------------------------------------------------------------------------
     def _timer(self, part: str, fn):
-        """A timer callback: a fault stops ``part`` (stepping: pauses), reported once."""
-        def tick() -> None:
+        """A timer (or subscription) callback: a fault stops ``part`` (stepping: pauses),
+        reported once."""
+        def tick(*args) -> None:
             if part in self.faults:
                 return
             try:
-                fn()
+                fn(*args)
             except Exception as exc:  # noqa: BLE001 - a fault stops its part, not the node
                 if self.context.ok():
                     if part == STEPPING:
@@ -362,6 +380,10 @@ class CellworldNode(Node):
 
     # -- parameters --------------------------------------------------------------------------
     def _validate_parameters(self, params) -> SetParametersResult:
+        try:
+            changed_settings(self._camera_values(), _camera_changes(params))
+        except CameraError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         for p in params:
             if p.name == "points_mode" and p.value not in ("all", "surface"):
                 return SetParametersResult(successful=False,
@@ -372,10 +394,105 @@ class CellworldNode(Node):
         values = {name: self.get_parameter(name).value for name in parameters.SPECS}
         self.config = parameters.config_from_values(values)
         self.served.max_edit_cells = self.config.max_edit_cells
-        if any(p.name.endswith("_rate_hz") for p in params):
+        if any(p.name.endswith("_rate_hz") and not split_camera_parameter(p.name) for p in params):
             self._restart_timers()
         if any(p.name in ("points_mode", "markers_max_voxels") for p in params):
             self._published = {"points": -1, "markers": -1}
+        for name, (values, settings) in changed_settings(self._camera_values(),
+                                                         _camera_changes(params)).items():
+            rate = self.cameras[name].settings.rate_hz
+            self.cameras[name].reconfigure(values, settings)
+            if settings.rate_hz != rate:
+                self._start_camera_timer(name)
+            self._publish_camera_pose(name)
+
+    # -- cameras -----------------------------------------------------------------------------
+    def _declare_cameras(self) -> dict[str, CameraState]:
+        """The cameras' parameters (each by default framing the world) and their states."""
+        w = self.served.state
+        low = np.asarray(w.origin, np.float64)
+        position, target = framing(low, low + np.array(w.shape) * w.voxel_size,
+                                   Intrinsics(640, 480, 60.0))
+        values = parameters.declare_cameras(self, {"position": position.tolist(),
+                                                   "look_at": target.tolist()})
+        states = {}
+        for name, v in values.items():
+            try:
+                settings = settings_from_values(name, v)
+            except CameraError as exc:
+                raise ConfigError(str(exc)) from None
+            states[name] = CameraState(settings, v, settings.pose)
+        return states
+
+    def _camera_values(self) -> dict[str, dict]:
+        return {name: state.values for name, state in self.cameras.items()}
+
+    def _wire_camera(self, name: str) -> None:
+        base = f"~/camera/{name}"
+        topics = [(key, Image, suffix) for key, suffix, _, _ in camera_messages.IMAGES]
+        topics += [(key, CameraInfo, suffix) for key, suffix in camera_messages.INFOS]
+        for key, msg_type, suffix in topics + [("pose", PoseStamped, "pose")]:
+            self.outputs.add(f"camera.{name}.{key}", msg_type, f"{base}/{suffix}", LATCHED,
+                             qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self.create_subscription(PoseStamped, f"{base}/set_pose", self._timer(
+            f"camera.{name}", lambda msg: self._set_pose(name, msg)), 10)
+        self._start_camera_timer(name)
+
+    def _start_camera_timer(self, name: str) -> None:
+        if name in self._camera_timers:
+            self.destroy_timer(self._camera_timers.pop(name))
+        self._camera_timers[name] = self.create_timer(
+            1.0 / self.cameras[name].settings.rate_hz,
+            self._timer(f"camera.{name}", lambda: self._render_camera(name)))
+
+    def _camera_watched(self, name: str) -> bool:
+        return any(self.outputs.subscribers(f"camera.{name}.{key}")
+                   for key, _, _, _ in camera_messages.IMAGES)
+
+    def _render_camera(self, name: str) -> None:
+        """A tick of camera ``name``: render on the view thread if it is due."""
+        view, state = f"camera.{name}", self.cameras[name]
+        if not self.views.may_run(view):
+            return
+        with self.served.lock:
+            version = self.served.version
+            if not state.due(version, self._camera_watched(name)):
+                return
+            w = self.served.state
+            scene = VoxelScene(w.grid.copy(), w.origin, w.voxel_size, self.served.table.colors,
+                               version)
+            stamp = self._stamp()
+        state.rendering(version)
+        settings, pose, frame_id = state.settings, state.pose, self.config.frame_id
+
+        def job() -> None:
+            frame = self._renderers.get(settings.renderer).render(scene, settings.camera(pose))
+            for key, msg in camera_messages.frame_messages(name, frame, settings.intrinsics, pose,
+                                                           frame_id, stamp).items():
+                self.outputs.publish(f"camera.{name}.{key}", msg)
+        self._in_background(view, job, force=False)
+
+    def _publish_camera_pose(self, name: str) -> None:
+        self.outputs.publish(f"camera.{name}.pose", camera_messages.pose_stamped(
+            self.cameras[name].pose, self.config.frame_id, self._stamp()))
+
+    def _set_pose(self, name: str, msg: PoseStamped) -> None:
+        state = self.cameras[name]
+        try:
+            pose = pose_from_message(msg, self.config.frame_id)
+        except CameraError as exc:
+            if state.bad_poses.should_warn():
+                self.get_logger().warning(f"camera {name!r}: {exc} (further bad poses are "
+                                          f"ignored silently until a good one)")
+            return
+        state.bad_poses.good()
+        state.move(pose)
+        self._publish_camera_pose(name)
+
+
+def _camera_changes(params) -> dict[str, object]:
+    """The ``cameras.<name>.<field>`` parameters among ``params``, by name."""
+    return {p.name: p.value for p in params if split_camera_parameter(p.name)}
 
 
 def _parameter(name: str, value) -> Parameter:

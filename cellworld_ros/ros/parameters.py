@@ -119,9 +119,12 @@ def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
 def declare(node: Node) -> NodeConfig:
     """Declare every parameter and read the config; ConfigError names what is wrong."""
     overrides = set(node._parameter_overrides)  # noqa: SLF001 (rclpy has no public accessor)
-    unknown = sorted(overrides - set(SPECS) - {"use_sim_time"})
+    unknown = sorted(overrides - set(SPECS) - {"use_sim_time"}
+                     - camera_parameter_names(node, camera_names_requested(node)))
     if unknown:
-        msg = f"unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(SPECS))}"
+        msg = (f"unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(SPECS))}, "
+               f"cameras, cameras.<name>.{{{','.join(CAMERA_FIELDS)}}} for each name in "
+               f"cameras, qos_overrides.<camera topic>.publisher.<policy>")
         raise ConfigError(msg)
     for name, spec in SPECS.items():
         try:
@@ -171,3 +174,100 @@ def config_from_values(v: dict) -> NodeConfig:
 #: Parameters that may change while the node runs, and how each is checked.
 RUNTIME = ("step_rate_hz", "points_rate_hz", "points_mode", "markers_rate_hz",
            "markers_max_voxels", "max_edit_cells", "max_steps_per_call")
+
+
+# -- cameras ----------------------------------------------------------------------------------
+# Declared after the world is built (a camera's default pose frames the world): ``cameras``
+# names them, then each has ``cameras.<name>.<field>``. Vectors take integers or doubles
+# (rclpy makes ``[1, 2, 3]`` an integer array), so they are dynamically typed and checked by
+# the camera settings; an unset ``orientation`` or ``look_at`` is NOT_SET.
+
+DEFAULT_CAMERAS = ["main"]
+CAMERAS_SPEC = Spec(DEFAULT_CAMERAS, _P.PARAMETER_STRING_ARRAY,
+                    "camera names ([] = none); each has cameras.<name>.* parameters",
+                    read_only=True)
+#: Per camera field: its spec (a None default is filled in per camera: the framing pose).
+CAMERA_FIELDS: dict[str, Spec] = {
+    "width": Spec(640, _P.PARAMETER_INTEGER, "image width, pixels", low=1, high=8192),
+    "height": Spec(480, _P.PARAMETER_INTEGER, "image height, pixels", low=1, high=8192),
+    "fov_deg": Spec(60.0, _P.PARAMETER_DOUBLE, "horizontal field of view, degrees",
+                    low=1.0, high=179.0),
+    "position": Spec(None, _P.PARAMETER_NOT_SET,
+                     "[x, y, z] metres, world frame: the optical frame's origin"),
+    "orientation": Spec(None, _P.PARAMETER_NOT_SET,
+                        "[x, y, z, w] of the optical frame (z forward, x right, y down); "
+                        "unset, or look_at unset"),
+    "look_at": Spec(None, _P.PARAMETER_NOT_SET,
+                    "[x, y, z] metres the camera looks at (+z up; along +-z, +y is image up); "
+                    "unset, or orientation unset"),
+    "rate_hz": Spec(10.0, _P.PARAMETER_DOUBLE, "at most this many frames a second",
+                    low=0.01, high=1000.0),
+    "renderer": Spec("traversal", _P.PARAMETER_STRING, "'traversal' (default) or 'open3d'"),
+}
+#: Camera topics whose QoS may be overridden (qos_overrides.<topic>.publisher.<policy>).
+CAMERA_QOS_TOPICS = ("image_raw", "depth/image_raw", "labels/image_raw", "camera_info",
+                     "depth/camera_info", "labels/camera_info", "pose")
+
+
+def camera_parameter(name: str, field: str) -> str:
+    return f"cameras.{name}.{field}"
+
+
+def camera_names_requested(node: Node) -> list[str]:
+    """The camera names given as an override (``cameras: []`` arrives as no value), else the
+    default."""
+    override = node._parameter_overrides.get("cameras")  # noqa: SLF001
+    if override is None:
+        return list(DEFAULT_CAMERAS)
+    value = override.value
+    return [] if value is None else [str(v) for v in value] if isinstance(value, list) else []
+
+
+def camera_parameter_names(node: Node, names: list[str]) -> set[str]:
+    """Every parameter name the cameras ``names`` accept, QoS overrides included."""
+    out = {"cameras"}
+    prefix = f"{node.get_namespace().rstrip('/')}/{node.get_name()}"
+    for name in names:
+        out |= {camera_parameter(name, field) for field in CAMERA_FIELDS}
+        for topic in CAMERA_QOS_TOPICS:
+            for policy in ("history", "depth", "reliability", "durability"):
+                out.add(f"qos_overrides.{prefix}/camera/{name}/{topic}.publisher.{policy}")
+    return out
+
+
+def declare_cameras(node: Node, defaults: dict[str, object]) -> dict[str, dict[str, object]]:
+    """Declare ``cameras`` and each camera's fields; their values, by camera and field.
+
+    ``defaults`` fills the fields whose spec has no default (position, look_at). A camera
+    given an ``orientation`` has no default ``look_at`` (both set is an error)."""
+    try:
+        value = node.declare_parameter("cameras", CAMERAS_SPEC.default,
+                                       descriptor("cameras", CAMERAS_SPEC)).value
+    except Exception as exc:  # rclpy raises several types for a bad value
+        msg = f"parameter 'cameras': {exc}"
+        raise ConfigError(msg) from None
+    names = [] if value is None else list(value)
+    bad = [n for n in names if not n or not n.replace("_", "a").isalnum() or n[0].isdigit()]
+    if bad or len(set(names)) != len(names):
+        msg = (f"parameter 'cameras' must be distinct names of letters, digits and '_' "
+               f"(not starting with a digit), got {names}")
+        raise ConfigError(msg)
+    overrides = node._parameter_overrides  # noqa: SLF001
+    out: dict[str, dict[str, object]] = {}
+    for name in names:
+        given_orientation = camera_parameter(name, "orientation") in overrides
+        out[name] = {}
+        for field, spec in CAMERA_FIELDS.items():
+            full = camera_parameter(name, field)
+            default = spec.default if spec.default is not None else defaults.get(field)
+            if field == "look_at" and given_orientation:
+                default = None
+            d = descriptor(full, spec)
+            if spec.type == _P.PARAMETER_NOT_SET:
+                d.dynamic_typing = True
+            try:
+                out[name][field] = node.declare_parameter(full, default, d).value
+            except Exception as exc:  # rclpy raises several types for a bad value
+                msg = f"parameter {full!r}: {exc}"
+                raise ConfigError(msg) from None
+    return out
