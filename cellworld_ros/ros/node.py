@@ -432,7 +432,10 @@ class CellworldNode(Node):
         topics = [(key, Image, suffix) for key, suffix, _, _ in camera_messages.IMAGES]
         topics += [(key, CameraInfo, suffix) for key, suffix in camera_messages.INFOS]
         for key, msg_type, suffix in topics + [("pose", PoseStamped, "pose")]:
-            self.outputs.add(f"camera.{name}.{key}", msg_type, f"{base}/{suffix}", LATCHED,
+            # a profile of its own: rclpy writes the overridden policies into the one it gets
+            qos = QoSProfile(depth=LATCHED.depth, reliability=LATCHED.reliability,
+                             durability=LATCHED.durability)
+            self.outputs.add(f"camera.{name}.{key}", msg_type, f"{base}/{suffix}", qos,
                              qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(PoseStamped, f"{base}/set_pose", self._timer(
             f"camera.{name}", lambda msg: self._set_pose(name, msg)), 10)

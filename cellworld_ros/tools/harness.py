@@ -105,6 +105,7 @@ class Client:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._clients: dict = {}
+        self._subscriptions: dict = {}
 
     def _spin(self):
         while not self._stop and self.context.ok():
@@ -127,8 +128,14 @@ class Client:
     def collect(self, topic: str, msg_type, qos=LATCHED, raw: bool = False) -> list:
         """Subscribe now; the returned list fills as messages arrive."""
         received: list = []
-        self.node.create_subscription(msg_type, topic, received.append, qos, raw=raw)
+        subscription = self.node.create_subscription(msg_type, topic, received.append, qos,
+                                                     raw=raw)
+        self._subscriptions[id(received)] = subscription
         return received
+
+    def stop_collecting(self, received: list) -> None:
+        """Unsubscribe what ``collect`` returned ``received`` for."""
+        self.node.destroy_subscription(self._subscriptions.pop(id(received)))
 
     def wait_for(self, received: list, count: int = 1, timeout: float = 20.0,
                  where=lambda m: True):

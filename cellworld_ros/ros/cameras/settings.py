@@ -7,6 +7,7 @@ would give: if that fails, the change is refused with the reason and nothing cha
 
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
 
 from ...render.camera import Camera, CameraError, Intrinsics, Pose
@@ -27,15 +28,18 @@ class CameraSettings:
 
 
 def _unset(value) -> bool:
-    return value is None or (isinstance(value, (list, tuple)) and len(value) == 0)
+    return value is None or (isinstance(value, (list, tuple, array.array)) and len(value) == 0)
 
 
 def _vector(name: str, field: str, value, count: int) -> list[float]:
-    if (not isinstance(value, (list, tuple)) or len(value) != count
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-        msg = f"{camera_parameter(name, field)} must be {count} numbers, got {value!r}"
+    """A list of ``count`` numbers (rclpy hands arrays over as lists or array.array)."""
+    items = list(value) if isinstance(value, (list, tuple, array.array)) else None
+    if (items is None or len(items) != count
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items)):
+        shown = items if items is not None else value
+        msg = f"{camera_parameter(name, field)} must be {count} numbers, got {shown!r}"
         raise CameraError(msg)
-    return [float(v) for v in value]
+    return [float(v) for v in items]
 
 
 def settings_from_values(name: str, values: dict) -> CameraSettings:
