@@ -9,6 +9,16 @@ publishes:
   - {name: /cellworld/edits, type: rcl_interfaces/msg/ParameterEvent, reliability: reliable, durability: transient_local, depth: 1000}
   - {name: /clock, type: rosgraph_msgs/msg/Clock, reliability: reliable, durability: transient_local, depth: 1}
   - {name: /diagnostics, type: diagnostic_msgs/msg/DiagnosticArray, reliability: reliable, durability: volatile, depth: 10}
+  # the default camera, main (cameras.md); each camera <name> has the same seven topics
+  - {name: /cellworld/camera/main/image_raw, type: sensor_msgs/msg/Image, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/depth/image_raw, type: sensor_msgs/msg/Image, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/labels/image_raw, type: sensor_msgs/msg/Image, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/camera_info, type: sensor_msgs/msg/CameraInfo, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/depth/camera_info, type: sensor_msgs/msg/CameraInfo, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/labels/camera_info, type: sensor_msgs/msg/CameraInfo, reliability: reliable, durability: transient_local, depth: 1}
+  - {name: /cellworld/camera/main/pose, type: geometry_msgs/msg/PoseStamped, reliability: reliable, durability: transient_local, depth: 1}
+subscribes:
+  - {name: /cellworld/camera/main/set_pose, type: geometry_msgs/msg/PoseStamped}
 # Every node has these; listed so that the graph comparison is complete.
 standard_publishes:
   - {name: /parameter_events, type: rcl_interfaces/msg/ParameterEvent}
@@ -31,4 +41,4 @@ standard_services:
   - {name: /cellworld/list_parameters, type: rcl_interfaces/srv/ListParameters}
   - {name: /cellworld/set_parameters, type: rcl_interfaces/srv/SetParameters}
   - {name: /cellworld/set_parameters_atomically, type: rcl_interfaces/srv/SetParametersAtomically}
-# Not yet offered: cameras (~/camera/<name>/...) and the package's own recorder.
+# Not yet offered: the package's own recorder.

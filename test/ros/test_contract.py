@@ -36,6 +36,10 @@ def test_node_graph_matches_the_contract(client):
             time.sleep(0.2)
         assert topics == expected_topics
         assert services == expected_services
+        subscriptions = {(n, t) for n, types in node.get_subscriber_names_and_types_by_node(
+            "cellworld", "/") for t in types}
+        expected_subscriptions = {(s["name"], s["type"]) for s in CONTRACT.get("subscribes", [])}
+        assert expected_subscriptions <= subscriptions
         for topic in CONTRACT["publishes"]:
             infos = [i for i in node.get_publishers_info_by_topic(topic["name"])
                      if i.node_name == "cellworld"]
@@ -47,6 +51,6 @@ def test_node_graph_matches_the_contract(client):
 
 def test_every_contract_entry_is_documented():
     pages = "".join(p.read_text() for p in (ROOT / "msg_conventions").glob("*.md"))
-    for entry in CONTRACT["publishes"] + CONTRACT["services"]:
+    for entry in CONTRACT["publishes"] + CONTRACT["services"] + CONTRACT.get("subscribes", []):
         short = entry["name"].replace("/cellworld/", "~/")
         assert short in pages or entry["name"] in pages, f"{entry['name']} is not documented"
