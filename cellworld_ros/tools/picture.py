@@ -1,8 +1,9 @@
 """Take a picture of the running node's world: ``cellworld_picture out.png``.
 
-Subscribes to ``/cellworld/world_info`` and ``/cellworld/points`` (latched), draws the cloud as
-isometric voxels and writes a PNG. Cameras are a later issue; this shows what ``~/points``
-carries.
+Without ``--camera``: subscribes to ``/cellworld/world_info`` and ``/cellworld/points``
+(latched), draws the cloud as isometric voxels and writes a PNG. With ``--camera NAME``: saves
+what that camera of the node sees (``~/camera/NAME/image_raw``; ``--depth``: its depth image,
+colour-mapped, near bright, far dark, nothing black).
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 from rclpy.utilities import remove_ros_args
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 
 from ..render.cloud import decode_points
+from ..render.colormap import colour_depth
 from ..render.isometric import isometric, write_png
 from .harness import Client
 
@@ -29,7 +31,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--after-steps", type=int, default=0,
                         help="wait for a cloud of at least this step")
     parser.add_argument("--timeout", type=float, default=60.0)
+    parser.add_argument("--camera", metavar="NAME", help="save what this camera of the node sees")
+    parser.add_argument("--depth", action="store_true",
+                        help="with --camera: its depth image, colour-mapped")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
+    if args.depth and not args.camera:
+        parser.error("--depth needs --camera NAME")
+    if args.camera:
+        return camera_picture(args)
     with Client("cellworld_picture") as client:
         infos = client.collect("/cellworld/world_info", String)
         clouds = client.collect("/cellworld/points", PointCloud2)
@@ -47,6 +56,36 @@ def main(argv: list[str] | None = None) -> int:
     write_png(args.output, isometric(cells, rgb, tuple(info["world_size"])))
     print(f"wrote {args.output}: {len(points)} voxels at step "
           f"{round((cloud.header.stamp.sec + cloud.header.stamp.nanosec * 1e-9) / period)}")
+    return 0
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def camera_picture(args) -> int:
+    """Save a camera's latest colour (or depth) image; waiting for ``--after-steps``."""
+    topic = f"/cellworld/camera/{args.camera}/{'depth/' if args.depth else ''}image_raw"
+    with Client("cellworld_picture") as client:
+        infos = client.collect("/cellworld/world_info", String)
+        images = client.collect(topic, Image)  # subscribing is what makes the camera render
+        period = yaml.safe_load(client.wait_for(infos, timeout=args.timeout).data)["step_period_s"]
+        try:
+            msg = client.wait_for(images, timeout=args.timeout, where=lambda m: _seconds(
+                m.header.stamp) >= args.after_steps * period - 1e-6)
+        except TimeoutError:
+            print(f"cellworld_picture: no image on {topic} in {args.timeout} s (is there a "
+                  f"camera {args.camera!r}?)", file=sys.stderr)
+            return 1
+        time.sleep(0.1)
+    if args.depth:
+        depth = np.frombuffer(bytes(msg.data), "<f4").reshape(msg.height, msg.width)
+        image = colour_depth(depth)
+    else:
+        image = np.frombuffer(bytes(msg.data), np.uint8).reshape(msg.height, msg.width, 3)
+    write_png(args.output, image)
+    print(f"wrote {args.output}: camera {args.camera!r}, {msg.width} x {msg.height}, step "
+          f"{round(_seconds(msg.header.stamp) / period)}")
     return 0
 
 

@@ -1,7 +1,11 @@
 """The node's cameras as a subscriber in another process sees them (interfaces.md, cameras)."""
 
 import math
+import struct
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -316,3 +320,20 @@ def test_no_cameras_and_a_best_effort_override(client):
         assert infos and infos[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
         depth = client.node.get_publishers_info_by_topic(f"{EYE}/depth/image_raw")
         assert depth[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
+
+
+def test_cellworld_picture_saves_what_a_camera_sees(tmp_path):
+    picture = Path(sys.executable).parent / "cellworld_picture"
+    with NodeProcess({**BOX, **SMALL_EYE}):
+        for extra in ([], ["--depth"]):
+            out = tmp_path / f"eye{len(extra)}.png"
+            done = subprocess.run([str(picture), "--camera", "eye", *extra, str(out)],
+                                  capture_output=True, text=True, timeout=60)
+            assert done.returncode == 0, done.stderr
+            data = out.read_bytes()
+            assert data[:8] == b"\x89PNG\r\n\x1a\n"
+            assert struct.unpack(">II", data[16:24]) == (64, 48)
+        missing = subprocess.run([str(picture), "--camera", "nosuch", "--timeout", "2",
+                                  str(tmp_path / "x.png")], capture_output=True, text=True,
+                                 timeout=60)
+        assert missing.returncode == 1 and "nosuch" in missing.stderr
