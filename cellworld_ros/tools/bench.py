@@ -331,6 +331,107 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+# -- cameras --------------------------------------------------------------------------------
+
+CAMERA_FRAMES = 20
+
+
+def _framing_camera(world):
+    from ..render.camera import Camera, Intrinsics, Pose, framing
+    k = Intrinsics(640, 480, 60.0)
+    low = np.asarray(world.origin, np.float64)
+    position, target = framing(low, low + np.array(world.shape) * world.voxel_size, k)
+    return Camera(k, Pose.looking_at(position, target))
+
+
+def camera_rows(size: int, table) -> list[dict]:
+    """Each renderer alone, 640 x 480, rgb + depth + labels, 2 threads, on the settled island:
+    ``rest`` (the same world every frame) and ``changing`` (a step between frames, not timed)."""
+    from ..render.renderers import RENDERERS, VoxelScene, make_renderer
+    island = ROOT / "config" / "scenes" / "island.yaml"
+    progress(f"building the rest scene at {size}^3 for the cameras")
+    settled = bench_scenes.rest(size, table, island, progress)
+    camera = _framing_camera(settled.world)
+    set_threads(2)
+    rows = []
+    for renderer in RENDERERS:
+        for scene in ("rest", "changing"):
+            progress(f"camera {renderer}, {scene} {size}^3, 640x480")
+            sim = Simulation(settled.world.copy(), table)
+            r = make_renderer(renderer)
+            times, cpu, version = [], [], 0
+
+            def frame(version: int):
+                w = sim.world
+                start, start_cpu = time.perf_counter(), time.process_time()
+                out = r.render(VoxelScene(w.grid, w.origin, w.voxel_size, table.colors, version),
+                               camera)
+                times.append(time.perf_counter() - start)
+                cpu.append(time.process_time() - start_cpu)
+                return out
+            frame(version)  # warm: the JIT, the coarse grid or the mesh
+            times.clear()
+            cpu.clear()
+            for _ in range(CAMERA_FRAMES):
+                if scene == "changing":
+                    bench_scenes.sand_stream(sim)
+                    sim.step()
+                    version += 1
+                out = frame(version)
+            ms = 1e3 * statistics.median(times)
+            rows.append(record("camera", size, scene, 2, renderer=renderer,
+                               frames_per_s=round(1e3 / ms, 1), ms=round(ms, 2),
+                               # CPU seconds of all threads a frame: on a shared machine the
+                               # wall time suffers from other load, this much less
+                               cpu_ms=round(1e3 * statistics.median(cpu), 2),
+                               hit_fraction=round(float((out.labels != 0).mean()), 3),
+                               what="renderer alone, 640x480 rgb+depth+labels, shading and "
+                                    "shadows included" + (", a step between frames (not timed)"
+                                                          if scene == "changing" else "")))
+    return rows
+
+
+def camera_node_rows() -> list[dict]:
+    """The live node's camera rate (20 Hz camera, stepping the island at 20 Hz) and a 256^3
+    node's resident memory with one camera rendering to a subscriber."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Image
+
+    from .harness import Client, NodeProcess
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rows = []
+    with Client("cellworld_bench_camera") as client:
+        progress("live node camera rate: camera at 20 Hz, stepping the island at 20 Hz")
+        with NodeProcess({"scene": "island", "step_rate_hz": 20.0, "cameras.main.rate_hz": 20.0}):
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            diagnostics = client.collect("/diagnostics", DiagnosticArray, qos=10)
+            client.wait_for(images, count=5, timeout=60)
+            start, first = time.perf_counter(), len(images)
+            time.sleep(10.0)
+            frames = (len(images) - first) / (time.perf_counter() - start)
+            msg = diagnostics[-1]
+            step_rate = float({kv.key: kv.value for kv in msg.status[0].values}["step_rate_hz"])
+            client.stop_collecting(images)
+        rows.append(record("camera", 128, "island_node", 2, renderer="traversal",
+                           frames_per_s=round(frames, 1), steps_per_s=round(step_rate, 1),
+                           what="live node: 640x480 camera at rate_hz 20 while stepping the "
+                                "island at 20 Hz, frames received in another process"))
+        progress("resident memory of a 256^3 island node with one camera")
+        with NodeProcess({"scene": "island", "world_size": [256, 256, 256]}) as node:
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            client.wait_for(images, count=5, timeout=180)
+            time.sleep(3)
+            status = Path(f"/proc/{node.proc.pid}/status").read_text()
+            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
+                   if line.startswith(("VmRSS", "VmHWM"))}
+        rows.append(record("memory", 256, "island_camera", 2, mb=round(rss["VmHWM"] / 1024, 1),
+                           rss_now_mb=round(rss["VmRSS"] / 1024, 1),
+                           what="peak resident memory of the whole node, one 640x480 camera "
+                                "rendering to a subscriber while stepping"))
+    return rows
+
+
 # -- output ---------------------------------------------------------------------------------
 
 def table_markdown(rows: list[dict]) -> str:
@@ -343,19 +444,24 @@ def table_markdown(rows: list[dict]) -> str:
                ("startup", 128, "warm", 2): "<= 3000 ms", ("startup", 128, "cold", 2): "<= 30000 ms",
                ("memory", 256, "island", 2): "<= 700 MB", ("service", 128, "paused", 2): "<= 2 ms",
                ("service", 128, "stepping", 2): "<= step + 2 ms",
-               ("service", 128, "island_100hz_load", 2): "<= 5 % slower"}
+               ("service", 128, "island_100hz_load", 2): "<= 5 % slower",
+               ("camera", 128, "rest", 2): ">= 60 frames/s", ("camera", 128, "changing", 2): ">= 30 frames/s",
+               ("memory", 256, "island_camera", 2): "<= 800 MB"}
     for r in rows:
-        for unit in ("steps_per_s", "ms", "mb"):
+        for unit in ("frames_per_s", "steps_per_s", "ms", "mb"):
             if r.get(unit) is not None:
                 figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
                 break
         extra = []
-        for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
+        for key in ("renderer", "cpu_ms", "cell_updates_per_s_per_core", "ratio_to_memory_floor",
+                    "library_steps_per_s",
                     "slowdown_percent", "voxels", "delivered", "ms_per_step", "what"):
             if r.get(key) is not None:
                 value = f"{r[key] / 1e6:.0f} M" if key == "cell_updates_per_s_per_core" else r[key]
                 extra.append(f"{key}: {value}")
         target = targets.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        if r["bench"] == "camera" and r.get("renderer") != "traversal":
+            target = None  # the targets are the default renderer's
         figure += f" [{target}]" if target else ""
         lines.append(f"| {r['bench']} | {r['size']} | {r['scene']} | {r['threads']} | {figure} | "
                      f"{'; '.join(extra)} |")
@@ -375,14 +481,15 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node"], action="append",
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "camera"],
+                        action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node"]
+    order = ["step", "settled", "startup", "node", "camera"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -391,8 +498,10 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
-               "startup": startup_rows, "node": lambda: node_rows(args.quick)}
-    for group in ("step", "settled", "startup", "node"):
+               "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "camera": lambda: camera_rows(64 if args.quick else 128, table)
+               + ([] if args.quick else camera_node_rows())}
+    for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
     if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
