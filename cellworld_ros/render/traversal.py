@@ -93,6 +93,19 @@ def _next_boundary(cell, step, p, inv):
 
 
 @jit_inline
+def _slab(p, inv, step, n, t0, t1, entry, axis):
+    """[t0, t1] clipped to 0 <= p + t d <= n on one axis (``inv`` = 1 / d), and the axis the
+    ray enters through; t0 > t1 where nothing is left."""
+    if step == 0:
+        return (t0, t1, entry) if 0.0 <= p <= n else (math.inf, -math.inf, entry)
+    a, b = -p * inv, (n - p) * inv
+    lo, hi = min(a, b), max(a, b)
+    if lo > t0:
+        t0, entry = lo, axis
+    return t0, min(t1, hi), entry
+
+
+@jit_inline
 def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
     """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
 
@@ -106,35 +119,10 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
     ix = 1.0 / dx if sx != 0 else 0.0
     iy = 1.0 / dy if sy != 0 else 0.0
     iz = 1.0 / dz if sz != 0 else 0.0
-    # clip to the box [0, n]^3 (slabs)
-    t0, t1, entry = 0.0, math.inf, -1
-    if dx == 0.0:
-        if px < 0.0 or px > nx:
-            return math.inf, 0, 0, 0, 0, 0
-    else:
-        a, b = -px * ix, (nx - px) * ix
-        lo, hi = min(a, b), max(a, b)
-        if lo > t0:
-            t0, entry = lo, 0
-        t1 = min(t1, hi)
-    if dy == 0.0:
-        if py < 0.0 or py > ny:
-            return math.inf, 0, 0, 0, 0, 0
-    else:
-        a, b = -py * iy, (ny - py) * iy
-        lo, hi = min(a, b), max(a, b)
-        if lo > t0:
-            t0, entry = lo, 1
-        t1 = min(t1, hi)
-    if dz == 0.0:
-        if pz < 0.0 or pz > nz:
-            return math.inf, 0, 0, 0, 0, 0
-    else:
-        a, b = -pz * iz, (nz - pz) * iz
-        lo, hi = min(a, b), max(a, b)
-        if lo > t0:
-            t0, entry = lo, 2
-        t1 = min(t1, hi)
+    # clip to the box [0, n]^3, slab by slab
+    t0, t1, entry = _slab(px, ix, sx, nx, 0.0, math.inf, -1, 0)
+    t0, t1, entry = _slab(py, iy, sy, ny, t0, t1, entry, 1)
+    t0, t1, entry = _slab(pz, iz, sz, nz, t0, t1, entry, 2)
     if t0 > t1:
         return math.inf, 0, 0, 0, 0, 0
     t = t0

@@ -171,6 +171,13 @@ def startup_rows() -> list[dict]:
 
 # -- the node -------------------------------------------------------------------------------
 
+def resident_kb(pid: int) -> dict[str, int]:
+    """VmRSS (now) and VmHWM (peak) of a process, in kB."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    return {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
+            if line.startswith(("VmRSS", "VmHWM"))}
+
+
 def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
@@ -269,9 +276,7 @@ def node_rows(quick: bool) -> list[dict]:
                           "points_rate_hz": 2.0}) as node:
             client.wait_for(clouds, timeout=120)
             time.sleep(4)
-            status = Path(f"/proc/{node.proc.pid}/status").read_text()
-            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
-                   if line.startswith(("VmRSS", "VmHWM"))}
+            rss = resident_kb(node.proc.pid)
         rows.append(record("memory", 256, "island", 2, mb=round(rss["VmHWM"] / 1024, 1),
                            rss_now_mb=round(rss["VmRSS"] / 1024, 1),
                            what="peak resident memory of the whole node, full cloud published"))
@@ -422,9 +427,7 @@ def camera_node_rows() -> list[dict]:
             images = client.collect("/cellworld/camera/main/image_raw", Image)
             client.wait_for(images, count=5, timeout=180)
             time.sleep(3)
-            status = Path(f"/proc/{node.proc.pid}/status").read_text()
-            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
-                   if line.startswith(("VmRSS", "VmHWM"))}
+            rss = resident_kb(node.proc.pid)
         rows.append(record("memory", 256, "island_camera", 2, mb=round(rss["VmHWM"] / 1024, 1),
                            rss_now_mb=round(rss["VmRSS"] / 1024, 1),
                            what="peak resident memory of the whole node, one 640x480 camera "
