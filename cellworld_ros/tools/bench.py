@@ -502,8 +502,10 @@ def main(argv: list[str] | None = None) -> int:
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
-               "camera": lambda: camera_rows(64 if args.quick else 128, table)
-               + ([] if args.quick else camera_node_rows())}
+               # the node rows first: after Open3D ran in this process, this process's
+               # subscriptions received no images from the node (seen once, not understood)
+               "camera": lambda: ([] if args.quick else camera_node_rows())
+               + camera_rows(64 if args.quick else 128, table)}
     for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
