@@ -228,7 +228,11 @@ def _render(grid, coarse, shift, shadows, cam, rot, f, cx, cy, light, colors, ta
             rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
-    for v in prange(h):
+    half = (h + 1) // 2
+    for row in prange(h):
+        # rows interleaved, top half with bottom half: each thread's share of rows mixes sky
+        # (cheap) with ground (dear), so no thread waits for the other
+        v = row // 2 if row % 2 == 0 else half + row // 2
         oy = (v - cy) / f
         for u in range(w):
             ox = (u - cx) / f
