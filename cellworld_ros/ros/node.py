@@ -37,6 +37,7 @@ from visualization_msgs.msg import MarkerArray
 from ..core import CellworldError, Simulation, set_threads, threading_layer
 from ..render.camera import CameraError, Intrinsics, framing
 from ..render.renderers import RendererPool, VoxelScene
+from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import messages, parameters, requests
 from .faults import STEPPING, Faults
@@ -385,9 +386,9 @@ class CellworldNode(Node):
         except CameraError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         for p in params:
-            if p.name == "points_mode" and p.value not in ("all", "surface"):
-                return SetParametersResult(successful=False,
-                                           reason="points_mode must be 'all' or 'surface'")
+            if p.name == "points_mode" and p.value not in POINTS_MODES:
+                return SetParametersResult(
+                    successful=False, reason=f"points_mode must be one of {', '.join(POINTS_MODES)}")
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params) -> None:
@@ -506,7 +507,40 @@ def _parameter(name: str, value) -> Parameter:
     return Parameter(name=name, value=v)
 
 
+USAGE = """usage: cellworld_node [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r OLD:=NEW]...]
+
+The cellworld node: a falling-sand world served over ROS 2 (topics and services under
+/cellworld/, /clock, /diagnostics). Parameters (defaults in config/cellworld.yaml):
+"""
+
+
+def _usage() -> str:
+    lines = [f"  {name:<20} {spec.description}" for name, spec in parameters.SPECS.items()]
+    return USAGE + "\n".join(lines)
+
+
+def _spin(node: CellworldNode) -> None:
+    """Spin the node until shutdown on the executor its ``executor`` parameter names."""
+    if node.config.executor == "events":
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+        executor.add_node(node)
+        # Its spin() dispatches nothing in rclpy 7.1.6 (it never yields the GIL, so not even
+        # a timer runs); spin_once() works.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+
+
 def main(args=None) -> int:
+    argv = list(sys.argv if args is None else args)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in own or "--help" in own:
+        print(_usage())
+        return 0
     try:
         # Large clouds need a bigger shared-memory segment than Fast DDS's default (512 KB).
         os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / FASTDDS_PROFILE))
@@ -524,9 +558,7 @@ def main(args=None) -> int:
     try:
         node = CellworldNode()
         node.get_logger().info(f"ready in {time.perf_counter() - started:.2f} s")
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
+        _spin(node)
     except (ConfigError, DataNotFoundError) as exc:
         print(f"cellworld_node: bad configuration: {exc}", file=sys.stderr)
         code = 2
