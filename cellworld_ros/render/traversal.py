@@ -206,6 +206,8 @@ def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
     """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
     face's centre, remembered in ``shadows`` (bit f: known, bit f + 8: lit; f = the face)."""
     a = abs(normal) - 1
+    if (light[a] if normal > 0 else -light[a]) <= 0.0:
+        return False  # facing away from the light: ambient either way, no ray needed
     face = 2 * a + (1 if normal > 0 else 0)
     known, lit_bit = np.uint16(1 << face), np.uint16(1 << (face + 8))
     word = shadows[i, j, k]
