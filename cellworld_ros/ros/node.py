@@ -33,7 +33,8 @@ from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, Simulation, set_threads, threading_layer
 from ..render.voxels import centres_by_element
-from . import messages, parameters, requests
+from . import live_view, messages, parameters, requests
+from .brush import Brush
 from .parameters import ConfigError
 from .paths import config_dir
 from .world_service import EditOutcome, WorldService
@@ -101,6 +102,10 @@ class CellworldNode(Node):
         self.create_timer(STATUS_PERIOD_S, self._callback(self._log_status))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self.brush = Brush(self, self.world.table, lambda: self.world.sim.world,
+                           lambda: self.config, {"spawn": self._spawn, "remove": self._remove})
+        self.live = live_view.serve(self, self.config, self.world)
 
         self._publish_world_info()
         self._publish_clock()
@@ -249,6 +254,8 @@ class CellworldNode(Node):
         self._in_background("markers", job, force)
 
     def destroy_node(self) -> None:
+        if self.live is not None:
+            self.live.close()
         self._views.shutdown(wait=True, cancel_futures=True)
         super().destroy_node()
 

@@ -74,6 +74,16 @@ SPECS: dict[str, Spec] = {
                                low=1, high=10_000_000),
     "threads": Spec(0, _P.PARAMETER_INTEGER, "kernel threads; 0 = every core", read_only=True,
                     low=0, high=1024),
+    # the live view (Foxglove WebSocket) and the /clicked_point brush
+    "live_view_host": Spec("127.0.0.1", _P.PARAMETER_STRING,
+                           "address the live view listens on; 0.0.0.0 = every interface "
+                           "(whoever reaches it can edit the world)", read_only=True),
+    "live_view_port": Spec(8765, _P.PARAMETER_INTEGER, "port of the live view; 0 = off",
+                           read_only=True, low=0, high=65535),
+    "brush_element": Spec("sand", _P.PARAMETER_STRING,
+                          "what a /clicked_point stroke spawns; 'vacuum' removes matter there"),
+    "brush_radius": Spec(0.3, _P.PARAMETER_DOUBLE, "radius of a /clicked_point stroke, metres",
+                         low=0.001, high=1000.0),
 }
 
 
@@ -101,6 +111,10 @@ class NodeConfig:
     max_edit_cells: int
     max_steps_per_call: int
     threads: int
+    live_view_host: str = "127.0.0.1"
+    live_view_port: int = 8765
+    brush_element: str = "sand"
+    brush_radius: float = 0.3
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
@@ -165,9 +179,12 @@ def config_from_values(v: dict) -> NodeConfig:
         points_mode=v["points_mode"], markers_rate_hz=v["markers_rate_hz"],
         markers_max_voxels=v["markers_max_voxels"], worlds_dir=worlds,
         max_edit_cells=v["max_edit_cells"], max_steps_per_call=v["max_steps_per_call"],
-        threads=v["threads"])
+        threads=v["threads"], live_view_host=v["live_view_host"],
+        live_view_port=v["live_view_port"], brush_element=v["brush_element"],
+        brush_radius=v["brush_radius"])
 
 
 #: Parameters that may change while the node runs, and how each is checked.
 RUNTIME = ("step_rate_hz", "points_rate_hz", "points_mode", "markers_rate_hz",
-           "markers_max_voxels", "max_edit_cells", "max_steps_per_call")
+           "markers_max_voxels", "max_edit_cells", "max_steps_per_call", "brush_element",
+           "brush_radius")

@@ -28,14 +28,17 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 class NodeProcess:
-    """``cellworld_node`` with the given parameters, in its own process."""
+    """``cellworld_node`` with the given parameters, in its own process.
+
+    The live view is off (``live_view_port: 0``) unless ``params`` ask for a port (see
+    :func:`free_port`): tests and benchmarks run nodes in parallel."""
 
     def __init__(self, params: dict | None = None, params_file: Path | None = None,
                  ready_timeout: float = 120.0, command: list[str] | None = None, env=None):
         args = list(command or [str(NODE)]) + ["--ros-args"]
         if params_file:
             args += ["--params-file", str(params_file)]
-        for key, value in (params or {}).items():
+        for key, value in {"live_view_port": 0, **(params or {})}.items():
             args += ["-p", f"{key}:={_ros_literal(value)}"]
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cellworld-node-{os.getpid()}-{time.time_ns()}.log"
         self._log = open(self.log_path, "w+")  # noqa: SIM115
@@ -74,6 +77,14 @@ class NodeProcess:
 
     def __exit__(self, *exc):
         self.stop()
+
+
+def free_port() -> int:
+    """A TCP port free on this machine now (for a node's live view)."""
+    import socket
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
 
 
 def _brief(msg) -> str:

@@ -1,0 +1,75 @@
+"""Work from foreign threads, run on the node's executor.
+
+The Foxglove SDK calls back on threads of its own; the world, the parameters and the node's
+service callbacks belong to the executor's thread. A callback posts a function here (a
+thread-safe queue), triggers a guard condition, and, where it needs a reply, waits on a future;
+the guard condition's callback, run by the executor between two of the node's other callbacks,
+drains the queue.
+"""
+
+from __future__ import annotations
+
+import queue
+from concurrent.futures import Future
+from typing import Any, Callable
+
+from rclpy.node import Node
+
+
+class ExecutorClosed(RuntimeError):
+    """The node is shutting down: the posted work will not run."""
+
+
+class ExecutorBridge:
+    def __init__(self, node: Node) -> None:
+        self._queue: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
+        self._closed = False
+        self._guard = node.create_guard_condition(self._drain)
+        self._logger = node.get_logger()
+
+    def post(self, fn: Callable[[], Any]) -> Future:
+        """Run ``fn`` on the executor; its result (or exception) arrives in the future."""
+        future: Future = Future()
+        if self._closed:
+            future.set_exception(ExecutorClosed("the node is shutting down"))
+            return future
+        self._queue.put((fn, future))
+        self._guard.trigger()
+        return future
+
+    def run(self, fn: Callable[[], Any]) -> None:
+        """Run ``fn`` on the executor, nobody waiting: an exception is logged."""
+        def logged() -> None:
+            try:
+                fn()
+            except Exception as exc:  # noqa: BLE001 - logged, the node runs on
+                self._logger.error(f"{getattr(fn, '__name__', 'work')} failed: {exc!r}")
+        self.post(logged)
+
+    def call(self, fn: Callable[[], Any], timeout: float) -> Any:
+        """Run ``fn`` on the executor and wait for its result (re-raising its exception)."""
+        return self.post(fn).result(timeout)
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                fn, future = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn())
+            except Exception as exc:  # noqa: BLE001 - handed to the waiting thread
+                future.set_exception(exc)
+
+    def close(self) -> None:
+        """Refuse new work and fail what is still queued (no waiter hangs at shutdown)."""
+        self._closed = True
+        while True:
+            try:
+                _, future = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if future.set_running_or_notify_cancel():
+                future.set_exception(ExecutorClosed("the node is shutting down"))

@@ -1,0 +1,457 @@
+"""The live view: the node served over the Foxglove WebSocket protocol (foxglove-sdk).
+
+Named as foxglove_bridge names things, so that Foxglove treats the node as it treats a ROS 2
+robot: a channel per published topic under its ROS name, carrying the node's own messages
+(``ros2msg`` schema, ``cdr`` encoding); the node's services under their full names; its
+parameters as ``/cellworld.<name>``; client publishing only on the topics the node listens to
+for it (``/clicked_point`` and the cameras' ``set_pose``). Besides: the world as a
+``foxglove.VoxelGrid`` (``/cellworld/voxel_grid``), the camera frames as
+``foxglove.FrameTransforms`` (``/cellworld/camera_frames``), and server time (simulation time,
+at most 30 Hz).
+
+Costs: a channel does nothing while no client subscribes (``has_sinks``); each client has a
+backlog of :data:`BACKLOG` messages, and a slow client loses the oldest, never the node's pace
+or memory. Threading: every SDK callback is handed to the node's executor
+(:class:`ExecutorBridge`); nothing runs against the world on the SDK's threads.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import foxglove
+from foxglove import (MessageSchema, Parameter as FoxParameter, ParameterType as FoxType,
+                      Schema, Service, ServiceSchema, StatusLevel)
+from foxglove.channels import FrameTransformsChannel, VoxelGridChannel
+from foxglove.messages import (FrameTransform, FrameTransforms, PackedElementField,
+                               PackedElementFieldNumericType, Pose, Quaternion, Timestamp,
+                               Vector3, VoxelGrid)
+from foxglove.websocket import Capability, ServerListener
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+
+from ..core import World
+from ..render import voxel_grid
+from .executor_bridge import ExecutorBridge, ExecutorClosed
+from .world_service import WorldService
+from .live_messages import from_json, ros2msg_schema, stamp_ns, type_name
+
+#: Messages queued per client before the oldest is dropped.
+BACKLOG = 4
+#: Server time goes out at most this often.
+TIME_RATE_HZ = 30.0
+#: How long an SDK callback waits for the executor (a service call, a parameter request).
+REPLY_TIMEOUT_S = 30.0
+VOXEL_TOPIC = "~/voxel_grid"
+FRAMES_TOPIC = "~/camera_frames"
+#: Topics not mirrored as channels: /clock becomes server time; the rest are ROS plumbing.
+NOT_MIRRORED = ("/clock", "/rosout", "/parameter_events")
+#: The services every rclpy node has; its parameters are Foxglove parameters instead.
+PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_parameters",
+                      "list_parameters", "set_parameters", "set_parameters_atomically",
+                      "get_type_description")
+CAMERA_POSE = re.compile(r"/camera/(?P<name>[^/]+)/pose$")
+
+
+def _accepts_client_messages(topic: str) -> bool:
+    return topic == "/clicked_point" or topic.endswith("/set_pose")
+
+
+@dataclass
+class _Mirror:
+    """A publisher of the node and its channel."""
+
+    channel: foxglove.Channel
+    msg_type: Any
+    latched: bool
+    last: Any = None  # the last message of a latched publisher, for a late subscriber
+
+
+@dataclass
+class _ClientChannel:
+    topic: str
+    encoding: str
+    subscription: Any
+    warned: bool = field(default=False)
+
+
+class _Listener(ServerListener):
+    """SDK callbacks: each hands its work to the node's executor."""
+
+    def __init__(self, view: LiveView) -> None:
+        self.view = view
+
+    def on_subscribe(self, client, channel) -> None:
+        self.view.bridge.run(lambda: self.view._send_latched(channel.id, client.id))
+
+    def on_client_advertise(self, client, channel) -> None:
+        topic, encoding = channel.topic, channel.encoding
+        self.view.bridge.run(lambda: self.view._client_advertised(client.id, channel.id, topic,
+                                                                   encoding))
+
+    def on_client_unadvertise(self, client, client_channel_id: int) -> None:
+        self.view.bridge.run(lambda: self.view._inputs.pop((client.id, client_channel_id), None))
+
+    def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
+        self.view.bridge.run(lambda: self.view._deliver(client.id, client_channel_id, data))
+
+    def on_get_parameters(self, client, param_names, request_id=None):
+        return self.view._on_executor(lambda: self.view._get_parameters(param_names), [])
+
+    def on_set_parameters(self, client, parameters, request_id=None):
+        return self.view._on_executor(lambda: self.view._set_parameters(parameters), [])
+
+
+class LiveView:
+    """The Foxglove WebSocket server of one node. Build it with :meth:`start`."""
+
+    def __init__(self, node: Node, server_factory: Callable[[_Listener], Any],
+                 world: WorldService | None = None, frame_id: str = "world",
+                 step_period_s: float = 0.05) -> None:
+        self.node = node
+        self.bridge = ExecutorBridge(node)
+        self.context = foxglove.Context()
+        self._prefix = node.get_fully_qualified_name() + "."
+        self._mirrors: dict[int, _Mirror] = {}
+        self._inputs: dict[tuple[int, int], _ClientChannel] = {}
+        self._services: set[str] = set()
+        self._world = world
+        self._frame_id = frame_id
+        self._step_period_s = step_period_s
+        self._time_pending: int | None = None
+        self._time_last: int | None = None
+        self._time_sent_at = 0.0
+        self._camera_frames: dict[str, FrameTransform] = {}
+        self.voxels = VoxelGridChannel(node.resolve_topic_name(VOXEL_TOPIC), context=self.context)
+        self.frames = FrameTransformsChannel(node.resolve_topic_name(FRAMES_TOPIC),
+                                             context=self.context)
+        self._special = {self.voxels.id(): self._send_voxels_to,
+                         self.frames.id(): self._send_frames_to}
+        self.server = server_factory(_Listener(self))
+        self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
+        self._time_timer.cancel()
+        node.add_post_set_parameters_callback(self._parameters_changed)
+
+    @classmethod
+    def start(cls, node: Node, host: str, port: int, **kwargs) -> LiveView | None:
+        """Serve at ``host:port``; None (and one error in the log) where the port is in use or
+        the address cannot be bound; the node runs on without the live view."""
+        if port == 0:
+            return None
+
+        def server(listener: _Listener):
+            return foxglove.start_server(
+                name=node.get_fully_qualified_name(), host=host, port=port,
+                capabilities=[Capability.ClientPublish, Capability.Parameters,
+                              Capability.Services, Capability.Time],
+                supported_encodings=["cdr", "json"], server_listener=listener,
+                context=listener.view.context, message_backlog_size=BACKLOG)
+        try:
+            view = cls(node, server, **kwargs)
+        except RuntimeError as exc:
+            node.get_logger().error(
+                f"live view off: cannot serve on {host}:{port} ({exc}); the port is probably in "
+                f"use: set the parameter live_view_port to a free port (0 turns the live view "
+                f"off). The node runs on without the live view.")
+            return None
+        node.get_logger().info(f"live view: Foxglove WebSocket at ws://{host}:{view.server.port}")
+        return view
+
+    @property
+    def port(self) -> int:
+        return self.server.port
+
+    def close(self) -> None:
+        """Stop serving; queued SDK work is refused (nothing waits forever)."""
+        self.bridge.close()
+        self.server.stop()
+
+    # -- what the node publishes -------------------------------------------------------------
+    def mirror_publishers(self) -> None:
+        """Mirror every publisher of the node not yet mirrored (see :meth:`mirror`)."""
+        mirrored = {m.channel.topic() for m in self._mirrors.values()}
+        for publisher in self.node.publishers:
+            topic = publisher.topic_name
+            if topic == "/clock":
+                self.mirror_clock(publisher)
+            elif topic not in NOT_MIRRORED and topic not in mirrored:
+                self.mirror(publisher)
+
+    def mirror(self, publisher) -> None:
+        """Publish what ``publisher`` publishes also on a channel of the same name (serialized
+        only while a client subscribes); a latched publisher's last message goes to each new
+        subscriber, as transient local QoS does for a late ROS subscriber."""
+        msg_type = publisher.msg_type
+        name = type_name(msg_type)
+        channel = foxglove.Channel(
+            publisher.topic_name, message_encoding="cdr", context=self.context,
+            schema=Schema(name=name, encoding="ros2msg", data=ros2msg_schema(name).encode()))
+        latched = publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        mirror = self._mirrors[channel.id()] = _Mirror(channel, msg_type, latched)
+        camera = CAMERA_POSE.search(publisher.topic_name) if msg_type is PoseStamped else None
+        is_points = publisher.topic_name == self.node.resolve_topic_name("~/points")
+        original = publisher.publish
+
+        def publish(msg) -> None:
+            original(msg)
+            if mirror.latched:
+                mirror.last = msg
+            if channel.has_sinks():
+                self._log(mirror, msg)
+            if camera:
+                self._camera_moved(camera["name"], msg)
+            if is_points:
+                self._publish_voxels()
+        publisher.publish = publish
+
+    def mirror_clock(self, publisher) -> None:
+        """/clock becomes server time, at most TIME_RATE_HZ (the latest time is never lost)."""
+        original = publisher.publish
+
+        def publish(msg) -> None:
+            original(msg)
+            self._time_pending = stamp_ns(msg)
+            if time.monotonic() - self._time_sent_at >= 1.0 / TIME_RATE_HZ:
+                self._flush_time()
+            elif self._time_timer.is_canceled():
+                self._time_timer.reset()
+        publisher.publish = publish
+
+    def _flush_time(self) -> None:
+        self._time_timer.cancel()
+        if self._time_pending is not None:
+            self.server.broadcast_time(self._time_pending)
+            self._time_last, self._time_pending = self._time_pending, None
+            self._time_sent_at = time.monotonic()
+
+    def _log(self, mirror: _Mirror, msg, sink_id: int | None = None) -> None:
+        data = msg if isinstance(msg, (bytes, bytearray)) else serialize_message(msg)
+        log_time = stamp_ns(msg, mirror.msg_type)
+        mirror.channel.log(bytes(data), log_time=log_time if log_time is not None
+                           else self._now_ns(), sink_id=sink_id)
+
+    def _now_ns(self) -> int:
+        """Simulation time now (wall time for a node without a world)."""
+        if self._world is None:
+            return time.time_ns()
+        return int(round(self._world.sim.world.step * self._step_period_s * 1e9))
+
+    def _send_latched(self, channel_id: int, client_id: int) -> None:
+        """A new subscriber: the channel's last message (and the time, which a paused world
+        would not send again)."""
+        if self._time_pending is None and self._time_last is not None:
+            # coalesced: the SDK drops a client whose control queue (BACKLOG) overflows
+            self._time_pending = self._time_last
+            if self._time_timer.is_canceled():
+                self._time_timer.reset()
+        if channel_id in self._special:
+            self._special[channel_id](client_id)
+            return
+        mirror = self._mirrors.get(channel_id)
+        if mirror is not None and mirror.last is not None:
+            self._log(mirror, mirror.last, sink_id=client_id)
+
+    # -- the world as a voxel grid, the camera frames ----------------------------------------
+    def _publish_voxels(self, sink_id: int | None = None) -> None:
+        """With each new cloud (on the thread that built it), the voxel grid, if wanted."""
+        if self._world is None or not (sink_id is not None or self.voxels.has_sinks()):
+            return
+        with self._world.lock:
+            world = self._world.sim.world.copy()
+        colors = self._world.table.colors
+        self.voxels.log(voxel_grid_message(world, colors, self._frame_id, self._step_period_s),
+                        log_time=int(round(world.step * self._step_period_s * 1e9)),
+                        sink_id=sink_id)
+
+    def _send_voxels_to(self, client_id: int) -> None:
+        self._publish_voxels(sink_id=client_id)
+
+    def _camera_moved(self, name: str, pose: PoseStamped) -> None:
+        p, q = pose.pose.position, pose.pose.orientation
+        stamp = pose.header.stamp
+        self._camera_frames[name] = FrameTransform(
+            timestamp=Timestamp(sec=stamp.sec, nsec=stamp.nanosec),
+            parent_frame_id=pose.header.frame_id, child_frame_id=f"{name}_optical_frame",
+            translation=Vector3(x=p.x, y=p.y, z=p.z),
+            rotation=Quaternion(x=q.x, y=q.y, z=q.z, w=q.w))
+        if self.frames.has_sinks():
+            self.frames.log(FrameTransforms(transforms=[self._camera_frames[name]]),
+                            log_time=stamp_ns(pose))
+
+    def _send_frames_to(self, client_id: int) -> None:
+        if self._camera_frames:
+            self.frames.log(FrameTransforms(transforms=list(self._camera_frames.values())),
+                            sink_id=client_id)
+
+    # -- services ----------------------------------------------------------------------------
+    def mirror_services(self) -> None:
+        """Offer every service of the node (not the parameter services) under its full name."""
+        services = []
+        for service in self.node.services:
+            name = self.node.resolve_service_name(service.srv_name)
+            if name in self._services or name.rsplit("/", 1)[-1] in PARAMETER_SERVICES:
+                continue
+            self._services.add(name)
+            srv = service.srv_type
+
+            def schema(part):
+                part_name = type_name(part)
+                return MessageSchema(encoding="cdr", schema=Schema(
+                    name=part_name, encoding="ros2msg", data=ros2msg_schema(part_name).encode()))
+            services.append(Service(name, schema=ServiceSchema(
+                type_name(srv), request=schema(srv.Request), response=schema(srv.Response)),
+                handler=self._service_handler(name, service)))
+        if services:
+            self.server.add_services(services)
+
+    def _service_handler(self, name: str, service) -> Callable:
+        def handle(request) -> bytes:
+            if request.encoding != "cdr":
+                msg = f"{name} takes cdr requests, got {request.encoding!r}"
+                raise ValueError(msg)
+            payload = request.payload
+
+            def call() -> bytes:
+                ros_request = deserialize_message(payload, service.srv_type.Request)
+                return serialize_message(service.callback(ros_request, service.srv_type.Response()))
+            return self.bridge.call(call, REPLY_TIMEOUT_S)
+        return handle
+
+    # -- client publishing -------------------------------------------------------------------
+    def _client_advertised(self, client_id: int, channel_id: int, topic: str,
+                           encoding: str) -> None:
+        inputs = {s.topic_name: s for s in self.node.subscriptions
+                  if _accepts_client_messages(s.topic_name)}
+        if topic not in inputs or encoding not in ("cdr", "json"):
+            self._status(f"{topic} ({encoding}): clients may publish only on "
+                         f"{', '.join(sorted(inputs))}, in cdr or json", StatusLevel.Warning)
+            return
+        self._inputs[(client_id, channel_id)] = _ClientChannel(topic, encoding, inputs[topic])
+
+    def _deliver(self, client_id: int, channel_id: int, data: bytes) -> None:
+        entry = self._inputs.get((client_id, channel_id))
+        if entry is None:
+            return  # refused at advertisement (the client was told then)
+        msg_type = entry.subscription.msg_type
+        try:
+            if entry.encoding == "cdr":
+                msg = deserialize_message(data, msg_type)
+            else:
+                msg = from_json(msg_type, json.loads(data))
+        except Exception as exc:  # noqa: BLE001 - a client's bytes must not take the node down
+            if not entry.warned:
+                entry.warned = True
+                self._status(f"{entry.topic}: cannot decode a {entry.encoding} "
+                             f"{type_name(msg_type)} ({exc}); such messages are ignored",
+                             StatusLevel.Warning)
+            return
+        entry.subscription.callback(msg)
+
+    def _status(self, message: str, level) -> None:
+        self.node.get_logger().warning(f"live view: {message}")
+        self.server.publish_status(f"cellworld: {message}", level)
+
+    # -- parameters --------------------------------------------------------------------------
+    def _on_executor(self, fn, fallback):
+        try:
+            return self.bridge.call(fn, REPLY_TIMEOUT_S)
+        except (ExecutorClosed, TimeoutError):
+            return fallback
+
+    def _get_parameters(self, names: list[str]) -> list[FoxParameter]:
+        wanted = [n[len(self._prefix):] for n in names if n.startswith(self._prefix)]
+        params = (self.node.get_parameters([n for n in wanted if self.node.has_parameter(n)])
+                  if names else self.node.get_parameters_by_prefix("").values())
+        return [_to_foxglove(self._prefix + p.name, p) for p in params
+                if p.type_ != Parameter.Type.NOT_SET]
+
+    def _set_parameters(self, changes: list[FoxParameter]) -> list[FoxParameter]:
+        names = []
+        for change in changes:
+            name = change.name[len(self._prefix):] if change.name.startswith(self._prefix) else ""
+            if not name or not self.node.has_parameter(name):
+                self._status(f"no parameter {change.name!r}; the node's parameters are "
+                             f"{self._prefix}<name>", StatusLevel.Warning)
+                continue
+            names.append(change.name)
+            if self.node.describe_parameter(name).read_only:
+                self._status(f"parameter {name} is read-only (it needs a restart)",
+                             StatusLevel.Warning)
+                continue
+            try:
+                value = _from_foxglove(change, self.node.get_parameter(name).type_)
+                result = self.node.set_parameters([Parameter(name, value=value)])[0]
+            except (TypeError, ValueError) as exc:
+                self._status(f"parameter {name}: {exc}", StatusLevel.Warning)
+                continue
+            if not result.successful:
+                self._status(f"parameter {name} refused: {result.reason}", StatusLevel.Warning)
+        return self._get_parameters(names) if names else []
+
+    def _parameters_changed(self, params) -> None:
+        self.server.publish_parameter_values([_to_foxglove(self._prefix + p.name, p)
+                                              for p in params])
+
+
+def _to_foxglove(name: str, p: Parameter) -> FoxParameter:
+    t = p.type_
+    if t == Parameter.Type.DOUBLE:
+        return FoxParameter(name, value=float(p.value), type=FoxType.Float64)
+    if t == Parameter.Type.DOUBLE_ARRAY:
+        return FoxParameter(name, value=[float(v) for v in p.value], type=FoxType.Float64Array)
+    if t == Parameter.Type.BYTE_ARRAY:
+        return FoxParameter(name, value=bytes(p.value), type=FoxType.ByteArray)
+    value = list(p.value) if t in (Parameter.Type.INTEGER_ARRAY, Parameter.Type.BOOL_ARRAY,
+                                   Parameter.Type.STRING_ARRAY) else p.value
+    return FoxParameter(name, value=value)
+
+
+def _from_foxglove(change: FoxParameter, declared: Parameter.Type):
+    """The value of a client's parameter, as the declared type (a whole number sent for a
+    double is a double)."""
+    value = change.get_value()
+    if declared == Parameter.Type.DOUBLE and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if declared == Parameter.Type.DOUBLE_ARRAY and isinstance(value, list):
+        return [float(v) for v in value]
+    if Parameter.Type.from_parameter_value(value) != declared:
+        msg = f"expected a {declared.name.lower()}, got {value!r}"
+        raise TypeError(msg)
+    return value
+
+
+def voxel_grid_message(world: World, colors, frame_id: str, step_period_s: float) -> VoxelGrid:
+    """The world as a foxglove.VoxelGrid: RGBA cells, vacuum transparent, origin at the world's
+    corner."""
+    nx, ny, _ = world.shape
+    size = float(world.voxel_size)
+    ox, oy, oz = (float(v) for v in world.origin)
+    nanoseconds = int(round(world.step * step_period_s * 1e9))
+    uint8 = PackedElementFieldNumericType.Uint8
+    return VoxelGrid(
+        timestamp=Timestamp(sec=nanoseconds // 1_000_000_000, nsec=nanoseconds % 1_000_000_000),
+        frame_id=frame_id,
+        pose=Pose(position=Vector3(x=ox, y=oy, z=oz), orientation=Quaternion(x=0, y=0, z=0, w=1)),
+        row_count=ny, column_count=nx, cell_size=Vector3(x=size, y=size, z=size),
+        slice_stride=nx * ny * voxel_grid.CELL_STRIDE, row_stride=nx * voxel_grid.CELL_STRIDE,
+        cell_stride=voxel_grid.CELL_STRIDE,
+        fields=[PackedElementField(name=n, offset=o, type=uint8) for n, o in voxel_grid.FIELDS],
+        data=voxel_grid.voxel_bytes(world.grid, colors))
+
+
+def serve(node: Node, config, world: WorldService) -> LiveView | None:
+    """The node's live view at ``config.live_view_host:live_view_port`` with every publisher
+    and service of the node mirrored (None where it is off or cannot start)."""
+    view = LiveView.start(node, config.live_view_host, config.live_view_port, world=world,
+                          frame_id=config.frame_id, step_period_s=config.step_period_s)
+    if view is not None:
+        view.mirror_publishers()
+        view.mirror_services()
+    return view
