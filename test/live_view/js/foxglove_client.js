@@ -50,10 +50,15 @@ class FoxgloveClient {
     });
   }
 
+  // a clean close (the closing handshake), so that the server logs nothing
   close() {
     this.closed = "closed by the client";
     this.ws.removeAllListeners("close");
-    this.ws.terminate();
+    return new Promise((resolve) => {
+      this.ws.once("close", resolve);
+      this.ws.close(1000);
+      setTimeout(() => { this.ws.terminate(); resolve(); }, 2000);
+    });
   }
 
   _notify() {

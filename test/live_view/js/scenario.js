@@ -83,7 +83,7 @@ async function main() {
   const last = client.messages("/cellworld/points");
   out.cloud_last = { ...cloudSummary(last[last.length - 1].message), logTime: last[last.length - 1].logTime.toString() };
   out.received_topics = [...new Set(client.received.map((r) => r.topic))].sort();
-  client.close();
+  await client.close();
   process.stdout.write(JSON.stringify(out, (k, v) => (typeof v === "bigint" ? Number(v) : v)) + "\n");
   process.exit(0);
 }
