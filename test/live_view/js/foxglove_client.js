@@ -93,7 +93,7 @@ class FoxgloveClient {
     if (channel.encoding === "protobuf") {
       const set = descriptor.FileDescriptorSet.decode(Buffer.from(channel.schema, "base64"));
       const type = protobuf.Root.fromDescriptor(set).lookupType(channel.schemaName);
-      return (bytes) => type.toObject(type.decode(bytes), { longs: Number, bytes: Buffer });
+      return (bytes) => type.toObject(type.decode(bytes), { longs: Number, bytes: Buffer, defaults: true });
     }
     if (channel.encoding === "json") {
       return (bytes) => JSON.parse(Buffer.from(bytes).toString("utf8"));

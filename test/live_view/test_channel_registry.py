@@ -1,0 +1,85 @@
+"""The channel registry on a node of its own (the shape a camera gives: an image and a pose,
+latched, and a set_pose topic): mirrored with one call, its pose also as a camera frame, and
+client messages delivered on the executor's thread."""
+
+import json
+import threading
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header
+
+from cellworld_ros.ros.live_view import LiveView
+from cellworld_ros.ros.messages import sim_time
+from cellworld_ros.ros.node import LATCHED
+from cellworld_ros.tools.harness import free_port
+
+
+@pytest.fixture
+def camera_node():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("cellworld", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    received = []
+
+    def set_pose(msg):
+        received.append((msg, threading.current_thread()))
+    node.create_subscription(PoseStamped, "~/camera/front/set_pose", set_pose, 10)
+    pose = node.create_publisher(PoseStamped, "~/camera/front/pose", LATCHED)
+    image = node.create_publisher(Image, "~/camera/front/image_raw", LATCHED)
+    port = free_port()
+    view = LiveView.start(node, "127.0.0.1", port)
+    view.mirror_publishers()  # the one call: every publisher of the node
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
+                                               for _ in iter(stop.is_set, True)])
+    spinner.start()
+    yield node, port, pose, image, received, spinner
+    stop.set()
+    spinner.join(5)
+    view.close()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def test_camera_topics_and_frames_reach_a_late_client_and_set_pose_runs_on_the_executor(
+        camera_node, js):
+    node, port, pose_pub, image_pub, received, executor_thread = camera_node
+    stamp = sim_time(42, 0.05)
+    pose = PoseStamped(header=Header(stamp=stamp, frame_id="world"))
+    pose.pose.position.x, pose.pose.position.z = 1.5, 2.0
+    pose.pose.orientation.w = 1.0
+    pose_pub.publish(pose)
+    image_pub.publish(Image(header=Header(stamp=stamp, frame_id="front_optical_frame"),
+                            height=2, width=3, encoding="rgb8", step=9, data=bytes(range(18))))
+    plan = {"subscribe": {"/cellworld/camera/front/pose": 1,
+                          "/cellworld/camera/front/image_raw": 1,
+                          "/cellworld/camera_frames": 1},
+            "publish": [{"topic": "/cellworld/camera/front/set_pose",
+                         "schemaName": "geometry_msgs/msg/PoseStamped",
+                         "message": {"header": {"frame_id": "world"},
+                                     "pose": {"position": {"x": 4, "y": 5, "z": 6},
+                                              "orientation": {"w": 1}}}}]}
+    seen = js.run("probe.js", f"ws://127.0.0.1:{port}", json.dumps(plan))["received"]
+    stamp_ns = 42 * 50_000_000
+    image = seen["/cellworld/camera/front/image_raw"][0]
+    assert image["logTime"] == stamp_ns
+    assert (image["message"]["width"], image["message"]["height"]) == (3, 2)
+    assert image["message"]["encoding"] == "rgb8" and image["message"]["data"] == {"bytes": 18}
+    assert seen["/cellworld/camera/front/pose"][0]["message"]["pose"]["position"]["x"] == 1.5
+    frame = seen["/cellworld/camera_frames"][0]["message"]["transforms"][0]
+    assert (frame["parentFrameId"], frame["childFrameId"]) == ("world", "front_optical_frame")
+    assert frame["translation"] == {"x": 1.5, "y": 0, "z": 2}
+    assert frame["rotation"] == {"x": 0, "y": 0, "z": 0, "w": 1}
+    for _ in range(100):
+        if received:
+            break
+        threading.Event().wait(0.05)
+    msg, thread = received[0]
+    assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == (4.0, 5.0, 6.0)
+    assert thread is executor_thread  # handed to the executor, not run on the SDK's thread
