@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -40,8 +41,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from ..core import World
 from ..render import voxel_grid
 from .executor_bridge import ExecutorBridge, ExecutorClosed
-from .world_service import WorldService
 from .live_messages import from_json, ros2msg_schema, stamp_ns, type_name
+from .outputs import Outputs
+from .served_world import ServedWorld
 
 #: Messages queued per client before the oldest is dropped.
 BACKLOG = 4
@@ -113,13 +115,16 @@ class LiveView:
     """The Foxglove WebSocket server of one node. Build it with :meth:`start`."""
 
     def __init__(self, node: Node, server_factory: Callable[[_Listener], Any],
-                 world: WorldService | None = None, frame_id: str = "world",
+                 world: ServedWorld | None = None, frame_id: str = "world",
                  step_period_s: float = 0.05) -> None:
         self.node = node
         self.bridge = ExecutorBridge(node)
         self.context = foxglove.Context()
         self._prefix = node.get_fully_qualified_name() + "."
-        self._mirrors: dict[int, _Mirror] = {}
+        self._mirrors: dict[int, _Mirror] = {}  # by channel id
+        self._by_topic: dict[str, _Mirror] = {}
+        self._lock = threading.Lock()  # two publishing threads may meet a new topic
+        self._points_topic = node.resolve_topic_name("~/points")
         self._inputs: dict[tuple[int, int], _ClientChannel] = {}
         self._services: set[str] = set()
         self._world = world
@@ -174,55 +179,59 @@ class LiveView:
         self.server.stop()
 
     # -- what the node publishes -------------------------------------------------------------
-    def mirror_publishers(self) -> None:
-        """Mirror every publisher of the node not yet mirrored (see :meth:`mirror`)."""
-        mirrored = {m.channel.topic() for m in self._mirrors.values()}
+    def mirror_outputs(self, outputs: Outputs) -> None:
+        """The one call: every topic the node publishes through ``outputs``, now and later
+        (a camera added later is mirrored on its first message), goes out on a channel of the
+        same name; ``/clock`` becomes server time."""
         for publisher in self.node.publishers:
-            topic = publisher.topic_name
-            if topic == "/clock":
-                self.mirror_clock(publisher)
-            elif topic not in NOT_MIRRORED and topic not in mirrored:
-                self.mirror(publisher)
+            if publisher.topic_name not in NOT_MIRRORED:
+                self._mirror(publisher.topic_name, publisher.msg_type)
+        outputs.add_listener(self._published)
 
-    def mirror(self, publisher) -> None:
-        """Publish what ``publisher`` publishes also on a channel of the same name (serialized
-        only while a client subscribes); a latched publisher's last message goes to each new
-        subscriber, as transient local QoS does for a late ROS subscriber."""
-        msg_type = publisher.msg_type
-        name = type_name(msg_type)
-        channel = foxglove.Channel(
-            publisher.topic_name, message_encoding="cdr", context=self.context,
-            schema=Schema(name=name, encoding="ros2msg", data=ros2msg_schema(name).encode()))
-        latched = publisher.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-        mirror = self._mirrors[channel.id()] = _Mirror(channel, msg_type, latched)
-        camera = CAMERA_POSE.search(publisher.topic_name) if msg_type is PoseStamped else None
-        is_points = publisher.topic_name == self.node.resolve_topic_name("~/points")
-        original = publisher.publish
+    def _mirror(self, topic: str, msg_type) -> _Mirror:
+        """The channel of ``topic`` (created on first use). A latched topic keeps its last
+        message for each new subscriber, as transient local QoS does for a late ROS one."""
+        with self._lock:
+            mirror = self._by_topic.get(topic)
+            if mirror is not None:
+                return mirror
+            name = type_name(msg_type)
+            channel = foxglove.Channel(
+                topic, message_encoding="cdr", context=self.context,
+                schema=Schema(name=name, encoding="ros2msg", data=ros2msg_schema(name).encode()))
+            latched = any(p.topic_name == topic
+                          and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for p in self.node.publishers)
+            mirror = self._mirrors[channel.id()] = self._by_topic[topic] = _Mirror(
+                channel, msg_type, latched)
+            return mirror
 
-        def publish(msg) -> None:
-            original(msg)
-            if mirror.latched:
-                mirror.last = msg
-            if channel.has_sinks():
-                self._log(mirror, msg)
-            if camera:
-                self._camera_moved(camera["name"], msg)
-            if is_points:
-                self._publish_voxels()
-        publisher.publish = publish
+    def _published(self, topic: str, msg_type, message) -> None:
+        """Outputs' listener: runs on the publishing thread (the executor's or the view
+        thread); serializes only for a channel with subscribers."""
+        if topic == "/clock":
+            self._clock(message)
+            return
+        if topic in NOT_MIRRORED:
+            return
+        mirror = self._mirror(topic, msg_type)
+        if mirror.latched:
+            mirror.last = message
+        if mirror.channel.has_sinks():
+            self._log(mirror, message)
+        camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
+        if camera:
+            self._camera_moved(camera["name"], message)
+        if topic == self._points_topic:
+            self._publish_voxels()
 
-    def mirror_clock(self, publisher) -> None:
-        """/clock becomes server time, at most TIME_RATE_HZ (the latest time is never lost)."""
-        original = publisher.publish
-
-        def publish(msg) -> None:
-            original(msg)
-            self._time_pending = stamp_ns(msg)
-            if time.monotonic() - self._time_sent_at >= 1.0 / TIME_RATE_HZ:
-                self._flush_time()
-            elif self._time_timer.is_canceled():
-                self._time_timer.reset()
-        publisher.publish = publish
+    def _clock(self, msg) -> None:
+        """Server time, at most TIME_RATE_HZ (the latest time is never lost)."""
+        self._time_pending = stamp_ns(msg)
+        if time.monotonic() - self._time_sent_at >= 1.0 / TIME_RATE_HZ:
+            self._flush_time()
+        elif self._time_timer.is_canceled():
+            self._time_timer.reset()
 
     def _flush_time(self) -> None:
         self._time_timer.cancel()
@@ -241,7 +250,7 @@ class LiveView:
         """Simulation time now (wall time for a node without a world)."""
         if self._world is None:
             return time.time_ns()
-        return int(round(self._world.sim.world.step * self._step_period_s * 1e9))
+        return int(round(self._world.state.step * self._step_period_s * 1e9))
 
     def _send_latched(self, channel_id: int, client_id: int) -> None:
         """A new subscriber: the channel's last message (and the time, which a paused world
@@ -264,7 +273,7 @@ class LiveView:
         if self._world is None or not (sink_id is not None or self.voxels.has_sinks()):
             return
         with self._world.lock:
-            world = self._world.sim.world.copy()
+            world = self._world.state.copy()
         colors = self._world.table.colors
         self.voxels.log(voxel_grid_message(world, colors, self._frame_id, self._step_period_s),
                         log_time=int(round(world.step * self._step_period_s * 1e9)),
@@ -446,12 +455,13 @@ def voxel_grid_message(world: World, colors, frame_id: str, step_period_s: float
         data=voxel_grid.voxel_bytes(world.grid, colors))
 
 
-def serve(node: Node, config, world: WorldService) -> LiveView | None:
-    """The node's live view at ``config.live_view_host:live_view_port`` with every publisher
-    and service of the node mirrored (None where it is off or cannot start)."""
+def serve(node: Node, config, world: ServedWorld, outputs: Outputs) -> LiveView | None:
+    """The node's live view at ``config.live_view_host:live_view_port``, with everything the
+    node publishes through ``outputs`` and every service of the node mirrored (None where it is
+    off or cannot start)."""
     view = LiveView.start(node, config.live_view_host, config.live_view_port, world=world,
                           frame_id=config.frame_id, step_period_s=config.step_period_s)
     if view is not None:
-        view.mirror_publishers()
+        view.mirror_outputs(outputs)
         view.mirror_services()
     return view

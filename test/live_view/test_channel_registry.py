@@ -1,6 +1,7 @@
 """The channel registry on a node of its own (the shape a camera gives: an image and a pose,
-latched, and a set_pose topic): mirrored with one call, its pose also as a camera frame, and
-client messages delivered on the executor's thread."""
+latched, and a set_pose topic): the node's outputs mirrored with one call, a camera added after
+it on its first message, its pose also as a camera frame, and client messages delivered on the
+executor's thread."""
 
 import json
 import threading
@@ -15,6 +16,7 @@ from std_msgs.msg import Header
 from cellworld_ros.ros.live_view import LiveView
 from cellworld_ros.ros.messages import sim_time
 from cellworld_ros.ros.node import LATCHED
+from cellworld_ros.ros.outputs import Outputs
 from cellworld_ros.tools.harness import free_port
 
 
@@ -30,16 +32,18 @@ def camera_node():
     def set_pose(msg):
         received.append((msg, threading.current_thread()))
     node.create_subscription(PoseStamped, "~/camera/front/set_pose", set_pose, 10)
-    pose = node.create_publisher(PoseStamped, "~/camera/front/pose", LATCHED)
-    image = node.create_publisher(Image, "~/camera/front/image_raw", LATCHED)
+    outputs = Outputs(node)
     port = free_port()
     view = LiveView.start(node, "127.0.0.1", port)
-    view.mirror_publishers()  # the one call: every publisher of the node
+    view.mirror_outputs(outputs)  # the one call
+    # the camera comes after it, as cameras added at run time would
+    outputs.add("pose", PoseStamped, "~/camera/front/pose", LATCHED)
+    outputs.add("image", Image, "~/camera/front/image_raw", LATCHED)
     stop = threading.Event()
     spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
                                                for _ in iter(stop.is_set, True)])
     spinner.start()
-    yield node, port, pose, image, received, spinner
+    yield outputs, port, received, spinner
     stop.set()
     spinner.join(5)
     view.close()
@@ -49,13 +53,13 @@ def camera_node():
 
 def test_camera_topics_and_frames_reach_a_late_client_and_set_pose_runs_on_the_executor(
         camera_node, js):
-    node, port, pose_pub, image_pub, received, executor_thread = camera_node
+    outputs, port, received, executor_thread = camera_node
     stamp = sim_time(42, 0.05)
     pose = PoseStamped(header=Header(stamp=stamp, frame_id="world"))
     pose.pose.position.x, pose.pose.position.z = 1.5, 2.0
     pose.pose.orientation.w = 1.0
-    pose_pub.publish(pose)
-    image_pub.publish(Image(header=Header(stamp=stamp, frame_id="front_optical_frame"),
+    outputs.publish("pose", pose)
+    outputs.publish("image", Image(header=Header(stamp=stamp, frame_id="front_optical_frame"),
                             height=2, width=3, encoding="rgb8", step=9, data=bytes(range(18))))
     plan = {"subscribe": {"/cellworld/camera/front/pose": 1,
                           "/cellworld/camera/front/image_raw": 1,

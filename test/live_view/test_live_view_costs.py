@@ -4,10 +4,8 @@ nothing fatal when its port is taken."""
 import json
 import socket
 import time
-from pathlib import Path
 
 import psutil
-import pytest
 from std_srvs.srv import Trigger
 from rosgraph_msgs.msg import Clock
 
