@@ -333,6 +333,13 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+def _live_view_rows(quick: bool) -> list[dict]:
+    from .bench_live_view import live_view_rows  # imports rclpy: only for this group
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return live_view_rows(record, progress, quick)
+
+
 # -- output ---------------------------------------------------------------------------------
 
 def table_markdown(rows: list[dict]) -> str:
@@ -377,14 +384,14 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node"], action="append",
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "live_view"], action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node"]
+    order = ["step", "settled", "startup", "node", "live_view"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -393,8 +400,9 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
-               "startup": startup_rows, "node": lambda: node_rows(args.quick)}
-    for group in ("step", "settled", "startup", "node"):
+               "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "live_view": lambda: _live_view_rows(args.quick)}
+    for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
     if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
