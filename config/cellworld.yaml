@@ -12,3 +12,8 @@ cellworld:
     markers_max_voxels: 300000
     max_edit_cells: 1000000
     max_steps_per_call: 1000
+    # the live view (Foxglove WebSocket; docs/live_view.md) and the /clicked_point brush
+    live_view_host: 127.0.0.1
+    live_view_port: 8765
+    brush_element: sand
+    brush_radius: 0.3

@@ -170,35 +170,45 @@ def latency_rows(record, progress) -> list[dict]:
     return rows
 
 
+#: What the shipped layout subscribes to (the voxel grid and the markers are hidden there).
+LAYOUT_TOPICS = ["/cellworld/points", "/cellworld/camera_frames", "/diagnostics"]
+
+
 def step_rows(record, progress, rounds: int = 4) -> list[dict]:
-    """Rounds of the step rate without a client and with one subscribed to every channel,
-    alternating (the machine is shared: a single window says little); medians of each."""
+    """Rounds of the step rate without a client, with one on every channel and with one on the
+    layout's channels, alternating (the machine is shared: one window says little); medians."""
     from diagnostic_msgs.msg import DiagnosticArray
-    progress("live view: node step rate with a client on every channel, and without")
+    progress("live view: node step rate with a client (every channel; the layout's) and without")
     port = free_port()
-    without, with_client, clouds = [], [], []
+    rates = {"none": [], "every channel": [], "the layout's channels": []}
     with Client("cellworld_bench_live") as ros, NodeProcess(
             {"scene": "island", "step_rate_hz": 5000.0, "live_view_port": port}):
         diag = ros.collect("/diagnostics", DiagnosticArray, qos=10)
 
-        def rates() -> list[float]:
+        def window() -> list[float]:
             time.sleep(1.0)
             msgs = ros.wait_for(diag, count=len(diag) + 3, timeout=30)[-3:]
             return [float({kv.key: kv.value for kv in m.status[0].values}["step_rate_hz"])
                     for m in msgs]
         for _ in range(rounds):
-            without += rates()
-            clients = _Clients(port, "*", 1)
-            with_client += rates()
-            clouds.append(clients.finish()[0]["topics"].get("/cellworld/points", {})
-                          .get("count", 0))
-    a, b = statistics.median(without), statistics.median(with_client)
-    return [record("live_view", 128, "island_step_rate", 2, steps_per_s=round(b, 1),
-                   without_client_steps_per_s=round(a, 1),
-                   slowdown_percent=round(100 * (1 - b / a), 1), clouds_received=sum(clouds),
-                   what=f"live node stepping as fast as it can: median of {len(with_client)} "
-                        f"1 s windows with a Foxglove client on every channel against "
-                        f"{len(without)} without, alternating (target: no more than 5 % slower)")]
+            for case, topics in (("none", None), ("every channel", "*"),
+                                 ("the layout's channels", LAYOUT_TOPICS)):
+                clients = _Clients(port, topics, 1) if topics else None
+                rates[case] += window()
+                if clients:
+                    clients.finish()
+    idle = statistics.median(rates["none"])
+    rows = []
+    for case in ("every channel", "the layout's channels"):
+        busy = statistics.median(rates[case])
+        rows.append(record(
+            "live_view", 128, "island_step_rate_" + ("all" if case == "every channel" else "layout"),
+            2, steps_per_s=round(busy, 1), without_client_steps_per_s=round(idle, 1),
+            slowdown_percent=round(100 * (1 - busy / idle), 1),
+            what=f"live node stepping as fast as it can: median of {len(rates[case])} 1 s "
+                 f"windows with a Foxglove client on {case} against {len(rates['none'])} "
+                 f"without, alternating (target: no more than 5 % slower)"))
+    return rows
 
 
 def live_view_rows(record, progress, quick: bool) -> list[dict]:

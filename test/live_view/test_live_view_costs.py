@@ -2,10 +2,12 @@
 nothing fatal when its port is taken."""
 
 import json
+import signal
 import socket
 import time
 
 import psutil
+import pytest
 from std_srvs.srv import Trigger
 from rosgraph_msgs.msg import Clock
 
@@ -74,3 +76,23 @@ def test_a_client_that_stops_reading_costs_at_most_its_backlog(js):
     growth = peak - before
     allowed = BACKLOG * cloud_mb + 40  # the backlog, plus the node's own cloud building
     assert growth <= allowed, f"resident memory grew {growth:.0f} MB (allowed {allowed:.0f} MB)"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_node_with_clients_connected_stops_cleanly(js, sig):
+    port = free_port()
+    node = NodeProcess({"scene": "island", "step_rate_hz": 200.0, "points_rate_hz": 20.0,
+                        "live_view_port": port})
+    clients = [js.start("bench.js", f"ws://127.0.0.1:{port}", '"*"') for _ in range(2)]
+    try:
+        for c in clients:
+            assert json.loads(c.stdout.readline())["ready"], c.stderr.read()
+        time.sleep(1.0)  # clouds streaming to both
+        code = node.stop(sig)
+    finally:
+        for c in clients:
+            c.kill()
+            c.wait()
+    out = node.output()
+    assert code == 0, out
+    assert "Traceback" not in out and "[ERROR]" not in out, out
