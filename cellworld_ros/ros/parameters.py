@@ -75,6 +75,9 @@ SPECS: dict[str, Spec] = {
                                low=1, high=10_000_000),
     "threads": Spec(0, _P.PARAMETER_INTEGER, "kernel threads; 0 = every core", read_only=True,
                     low=0, high=1024),
+    "executor": Spec("single_threaded", _P.PARAMETER_STRING,
+                     "the rclpy executor that spins the node: 'single_threaded' or 'events' "
+                     "(rclpy.experimental.EventsExecutor)", read_only=True),
     # the live view (Foxglove WebSocket) and the /clicked_point brush
     "live_view_host": Spec("127.0.0.1", _P.PARAMETER_STRING,
                            "address the live view listens on; 0.0.0.0 = every interface "
@@ -86,6 +89,7 @@ SPECS: dict[str, Spec] = {
     "brush_radius": Spec(0.3, _P.PARAMETER_DOUBLE, "radius of a /clicked_point stroke, metres",
                          low=0.001, high=1000.0),
 }
+EXECUTORS = ("single_threaded", "events")
 
 
 class ConfigError(Exception):
@@ -112,6 +116,7 @@ class NodeConfig:
     max_edit_cells: int
     max_steps_per_call: int
     threads: int
+    executor: str
     live_view_host: str = "127.0.0.1"
     live_view_port: int = 8765
     brush_element: str = "sand"
@@ -166,6 +171,9 @@ def config_from_values(v: dict) -> NodeConfig:
     if v["points_mode"] not in POINTS_MODES:
         msg = f"parameter 'points_mode' must be one of {', '.join(POINTS_MODES)}, got {v['points_mode']!r}"
         raise ConfigError(msg)
+    if v["executor"] not in EXECUTORS:
+        msg = f"parameter 'executor' must be one of {', '.join(EXECUTORS)}, got {v['executor']!r}"
+        raise ConfigError(msg)
     if not v["frame_id"]:
         raise ConfigError("parameter 'frame_id' must not be empty")
     elements = Path(v["elements_file"]) if v["elements_file"] else config_dir() / "elements.yaml"
@@ -180,7 +188,7 @@ def config_from_values(v: dict) -> NodeConfig:
         points_mode=v["points_mode"], markers_rate_hz=v["markers_rate_hz"],
         markers_max_voxels=v["markers_max_voxels"], worlds_dir=worlds,
         max_edit_cells=v["max_edit_cells"], max_steps_per_call=v["max_steps_per_call"],
-        threads=v["threads"], live_view_host=v["live_view_host"],
+        threads=v["threads"], executor=v["executor"], live_view_host=v["live_view_host"],
         live_view_port=v["live_view_port"], brush_element=v["brush_element"],
         brush_radius=v["brush_radius"])
 
