@@ -2,9 +2,10 @@
 
 The Foxglove SDK calls back on threads of its own; the world, the parameters and the node's
 service callbacks belong to the executor's thread. A callback posts a function here (a
-thread-safe queue), triggers a guard condition, and, where it needs a reply, waits on a future;
-the guard condition's callback, run by the executor between two of the node's other callbacks,
-drains the queue.
+thread-safe queue), re-arms a timer that sleeps (cancelled) while there is nothing to do, and,
+where it needs a reply, waits on a future; the timer's callback, run by the executor between
+two of the node's other callbacks, drains the queue. A timer rather than a guard condition:
+the events executor (the ``executor`` parameter) supports no guard conditions.
 """
 
 from __future__ import annotations
@@ -16,6 +17,10 @@ from typing import Any, Callable
 from rclpy.node import Node
 
 
+#: How soon the executor picks up posted work.
+WAKE_PERIOD_S = 0.0005
+
+
 class ExecutorClosed(RuntimeError):
     """The node is shutting down: the posted work will not run."""
 
@@ -24,7 +29,9 @@ class ExecutorBridge:
     def __init__(self, node: Node) -> None:
         self._queue: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
         self._closed = False
-        self._guard = node.create_guard_condition(self._drain)
+        self._node = node
+        self._timer = node.create_timer(WAKE_PERIOD_S, self._drain)
+        self._timer.cancel()
         self._logger = node.get_logger()
 
     def post(self, fn: Callable[[], Any]) -> Future:
@@ -34,7 +41,10 @@ class ExecutorBridge:
             future.set_exception(ExecutorClosed("the node is shutting down"))
             return future
         self._queue.put((fn, future))
-        self._guard.trigger()
+        self._timer.reset()
+        executor = self._node.executor
+        if hasattr(executor, "wake"):  # a Python executor waits on a wait set built before
+            executor.wake()
         return future
 
     def run(self, fn: Callable[[], Any]) -> None:
@@ -51,6 +61,7 @@ class ExecutorBridge:
         return self.post(fn).result(timeout)
 
     def _drain(self) -> None:
+        self._timer.cancel()  # before draining: work posted from now on re-arms it
         while True:
             try:
                 fn, future = self._queue.get_nowait()

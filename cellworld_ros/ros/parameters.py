@@ -117,10 +117,10 @@ class NodeConfig:
     max_steps_per_call: int
     threads: int
     executor: str
-    live_view_host: str = "127.0.0.1"
-    live_view_port: int = 8765
-    brush_element: str = "sand"
-    brush_radius: float = 0.3
+    live_view_host: str
+    live_view_port: int
+    brush_element: str
+    brush_radius: float
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:

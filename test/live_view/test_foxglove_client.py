@@ -23,10 +23,12 @@ SERVICES = {"spawn", "remove", "clear", "reset_simulation", "set_paused", "step_
             "save_world", "load_world", "list_worlds"}
 
 
-@pytest.fixture(scope="module")
-def live(tmp_path_factory):
+@pytest.fixture(scope="module", params=["single_threaded", "events"])
+def live(request, tmp_path_factory):
+    """The node on each of its executors (SDK work reaches both through a timer)."""
     port = free_port()
     with NodeProcess({"scene": "empty_box", "start_paused": True, "live_view_port": port,
+                      "executor": request.param,
                       "worlds_dir": str(tmp_path_factory.mktemp("worlds"))}) as node:
         node.port = port
         yield node
