@@ -39,7 +39,8 @@ from ..render.camera import CameraError, Intrinsics, framing
 from ..render.renderers import RendererPool, VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
-from . import messages, parameters, requests
+from . import live_view, messages, parameters, requests
+from .brush import Brush
 from .faults import STEPPING, Faults
 from .outputs import Outputs
 from .cameras import messages as camera_messages
@@ -120,6 +121,10 @@ class CellworldNode(Node):
         self.create_timer(STATUS_PERIOD_S, self._timer("status", self._log_status))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self.brush = Brush(self, self.served.table, lambda: self.served.state,
+                           lambda: self.config, {"spawn": self._spawn, "remove": self._remove})
+        self.live = live_view.serve(self, self.config, self.served, self.outputs)
 
         self._publish_world_info()
         self._publish_clock()
@@ -285,6 +290,8 @@ class CellworldNode(Node):
         self._in_background("markers", job, force)
 
     def destroy_node(self) -> None:
+        if self.live is not None:
+            self.live.close()
         self.views.shutdown()
         super().destroy_node()
 

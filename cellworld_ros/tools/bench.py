@@ -562,6 +562,13 @@ def camera_node_rows() -> list[dict]:
     return rows
 
 
+def _live_view_rows(quick: bool) -> list[dict]:
+    from .bench_live_view import live_view_rows  # imports rclpy: only for this group
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return live_view_rows(record, progress, quick)
+
+
 # -- output ---------------------------------------------------------------------------------
 
 #: The targets of docs/performance.md, by (bench, size, scene, threads).
@@ -646,7 +653,8 @@ def main(argv: list[str] | None = None) -> int:
                # the node rows first: after Open3D ran in this process, this process's
                # subscriptions received no images from the node (seen once, not understood)
                "camera": lambda: ([] if args.quick else camera_node_rows())
-               + camera_rows(64 if args.quick else 128, table)}
+               + camera_rows(64 if args.quick else 128, table),
+               "live_view": lambda: _live_view_rows(args.quick)}
     for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]
