@@ -7,7 +7,6 @@ import importlib.util
 import os
 import random
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -19,12 +18,9 @@ if importlib.util.find_spec("rclpy") is None:  # the ROS 2 Jazzy wheels: Python 
     pytest.exit(f"these tests need the project's venv (Python 3.12 with the ROS 2 wheels); "
                 f"{sys.executable} cannot import rclpy: run them with ./dev test", returncode=2)
 
-import numpy as np
+from worlds import ELEMENTS  # noqa: E402 (after the environment is set)
 
-from cellworld_ros.core import Simulation, World, element_table_from_dict, load_element_table
-
-ROOT = Path(__file__).resolve().parents[1]
-ELEMENTS = ROOT / "config" / "elements.yaml"
+from cellworld_ros.core import element_table_from_dict, load_element_table  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -42,18 +38,3 @@ def oil_table():
     return element_table_from_dict(document, source="oil table")
 
 
-def make_world(grid: np.ndarray, table, seed: int = 1, voxel_size: float = 0.1) -> World:
-    grid = np.array(grid, dtype=np.uint8, order="C")  # a copy: worlds never share a grid
-    return World.fresh(grid, table.size, voxel_size=voxel_size, seed=seed)
-
-
-def make_sim(grid: np.ndarray, table, seed: int = 1, skip_settled: bool = True) -> Simulation:
-    return Simulation(make_world(grid, table, seed), table, skip_settled=skip_settled)
-
-
-def random_grid(shape, table, fill: float, seed: int, ids=None) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    ids = ids if ids is not None else [e.id for e in table.elements if e.id]
-    grid = rng.choice(ids, size=shape).astype(np.uint8)
-    grid[rng.random(shape) >= fill] = 0
-    return grid

@@ -27,6 +27,7 @@ from ..core import Simulation, World, build_world, load_element_table, load_scen
 from ..core.jit import jit_parallel
 from ..ros.paths import config_dir, share_dir
 from . import bench_scenes
+from .bench_large import large_rows
 
 ROOT = share_dir()  # the checkout, or share/cellworld_ros of an install
 IN_CHECKOUT = (ROOT / "setup.py").is_file()
@@ -630,7 +631,8 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"],
+    parser.add_argument("--only", choices=["step", "settled", "large", "startup", "node", "soak", "camera", "record",
+                 "live_view"],
                         action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
@@ -638,7 +640,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"]
+    order = ["step", "settled", "large", "startup", "node", "soak", "camera", "record",
+                 "live_view"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -648,6 +651,8 @@ def main(argv: list[str] | None = None) -> int:
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "large": lambda: large_rows(args.quick, table, record, progress,
+                                           None if args.quick else ROOT / "docs" / "cost_vs_activity.png"),
                "soak": lambda: soak_rows(args.quick),
                "record": lambda: _record_rows(args.quick),
                # the node rows first: after Open3D ran in this process, this process's

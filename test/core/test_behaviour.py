@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cellworld_ros.core import cells
-from conftest import make_sim
+from worlds import make_sim
 
 STONE, SAND, WATER, LAVA, STEAM, OIL = 1, 2, 3, 4, 5, 6
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cellworld_ros.core import EditError, box, cells, points, sphere
-from conftest import make_sim
+from worlds import make_sim
 
 STONE, SAND, WATER = 1, 2, 3
 

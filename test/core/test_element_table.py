@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from cellworld_ros.core import ElementTableError, element_table_from_dict, load_element_table
-from conftest import ELEMENTS
+from worlds import ELEMENTS
 
 DEFAULT = yaml.safe_load(ELEMENTS.read_text())
 

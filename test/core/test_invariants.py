@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cellworld_ros.core import box, cells, count_elements, points, set_threads, sphere
-from conftest import make_sim, random_grid
+from worlds import make_sim, random_grid
 
 
 def test_ledger_balances_after_every_step_and_every_random_edit(table):

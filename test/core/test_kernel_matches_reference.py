@@ -5,7 +5,7 @@ import pytest
 
 from cellworld_ros.core import element_table_from_dict, next_offsets
 from naive_ca import Reference, next_offsets as reference_offsets
-from conftest import ELEMENTS, make_sim, random_grid
+from worlds import ELEMENTS, make_sim, random_grid
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from cellworld_ros.core import (SceneError, Simulation, build_world, find_scene, load_scene,
                                 scene_from_dict, threading_layer)
-from conftest import ROOT
+from worlds import ROOT
 
 SCENES = ROOT / "config" / "scenes"
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cellworld_ros.core import SnapshotError, Simulation, load_snapshot, save_snapshot, state_hash
-from conftest import make_sim, random_grid
+from worlds import make_sim, random_grid
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ from cellworld_ros.render.camera import Camera, Intrinsics, Pose
 from cellworld_ros.render.renderers import RENDERERS, VoxelScene, make_renderer
 from cellworld_ros.render.shading import BACKGROUND
 
-from conftest import random_grid
+from worlds import random_grid
 
 ORIGIN, VOXEL = (-1.0, 2.0, 0.5), 0.25
 
