@@ -407,16 +407,18 @@ def node_rows(quick: bool) -> list[dict]:
 
 
 _SINK = """
-import sys, time
+import json, sys, time
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import PointCloud2
 from cellworld_ros.tools.harness import Client
 with Client("cloud_bench_sink") as sink:
-    got = sink.collect("/bench/points", PointCloud2, qos=QoSProfile(depth=1), raw=True)
+    received = []
+    sink.node.create_subscription(PointCloud2, "/bench/points", lambda m: received.append(time.time()),
+                                  QoSProfile(depth=1), raw=True)
     print("ready", flush=True)
     sys.stdin.readline()
     time.sleep(1.0)
-    print(len(got), flush=True)
+    print(json.dumps(received), flush=True)
 """
 
 
@@ -443,18 +445,23 @@ def cloud_row() -> dict:
     while publisher.get_subscription_count() == 0 and time.time() < deadline:
         time.sleep(0.05)
     time.sleep(0.5)
-    times = []
+    times, sent = [], []
     for _ in range(20):
         start = time.perf_counter()
         publisher.publish(messages.point_cloud(world, table, "world", 0.05))
         times.append(time.perf_counter() - start)
+        sent.append(time.time())  # handed to DDS; the sink stamps its arrival on the same clock
         time.sleep(0.2)
     out, _ = sink.communicate("done\n", timeout=30)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
+    received = json.loads(out.strip().splitlines()[-1])
+    latencies = [1e3 * (r - t) for r, t in zip(received, sent)] if len(received) == 20 else []
     return record("cloud", 128, "full", 2, ms=round(1e3 * statistics.median(times), 2),
-                  voxels=int(world.grid.size), delivered=f"{out.split()[-1]}/20",
-                  what="built (packed and serialized) and published; subscriber in another process")
+                  voxels=int(world.grid.size), delivered=f"{len(received)}/20",
+                  receive_latency_ms=round(statistics.median(latencies), 2) if latencies else None,
+                  what="grid to message handed to DDS (packed, serialized, published); "
+                       "subscriber in another process, its receive latency beside it")
 
 
 def _record_rows(quick: bool) -> list[dict]:
