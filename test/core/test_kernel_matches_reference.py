@@ -35,6 +35,26 @@ def test_self_reactions_equal_reference(self_table, shape, fill, seed):
     assert_equals_reference_every_step(self_table, shape, fill, seed)
 
 
+@pytest.fixture(scope="module")
+def odd_chains_table():
+    """User elements whose chains start with other rules than gravity, or mix gas and liquid
+    rules: none of them may take the kernel's plain-fall path."""
+    import yaml
+    document = yaml.safe_load(ELEMENTS.read_text())
+    document["elements"] += [
+        {"id": 6, "name": "gravel", "state": "solid", "density": 4.5,
+         "rules": ["slide", "gravity"], "color": [90, 90, 90]},
+        {"id": 7, "name": "mist", "state": "gas", "density": 0.5,
+         "rules": ["gravity", "unbound"], "color": [200, 200, 200]},
+        {"id": 8, "name": "slime", "state": "liquid", "density": 2.5,
+         "rules": ["flow", "gravity"], "color": [20, 200, 20]}]
+    return element_table_from_dict(document, source="odd chains table")
+
+
+def test_odd_chains_equal_reference(odd_chains_table):
+    assert_equals_reference_every_step(odd_chains_table, (7, 6, 10), 0.5, 41, steps=40)
+
+
 def test_self_reaction_turns_the_moving_cell_into_the_first_product(self_table):
     # sand falls onto sand (sand + sand -> stone + lava): the falling cell becomes stone
     grid = np.zeros((2, 2, 2), np.uint8)

@@ -5,8 +5,14 @@ react, swap) is the element table's ``action``, compiled from ``rules.outcome``.
 walks the blocks and runs the turns:
 
     step_world: for each column of tiles, for each run of tiles that may change
-        (settled tiles are skipped whole), for each block of the run:
-        gather its eight cells, work out the block, scatter them back if it changed.
+        (settled tiles are skipped whole), for each column of blocks of the run, four blocks
+        at a time (_step_four) or one by one at the walls (_step_block): read the blocks'
+        cells, work each block out, write back what changed.
+
+z is the grid's contiguous axis, so a block is four cell columns (q = lx + 2*ly) of two
+z-adjacent bytes each; one unaligned 64-bit word per cell column holds the z-pairs of four
+blocks stacked on z, at any partition offset. Cells outside the box read as the table's
+``wall`` id, which never acts and never yields.
 
 A block takes one of three paths (``paths`` counts them, for the benchmark):
 
@@ -52,7 +58,7 @@ MATTER, FALLS_FIRST = 1, 2
 #: the vacuum below (a fall needs no random bits); it may take part in anything else (the block
 #: goes the slow way). 0: empty, or a voxel at the bottom that cannot act from there.
 COLUMN_FALLS, COLUMN_SLOW = 1, 2
-_TOP, _BOTTOM = 0xF0, 0x0F
+_BOTTOM = 0x0F  # the bottom layer's cells in a mask of a block's eight
 
 
 class KernelTables(NamedTuple):
@@ -84,7 +90,10 @@ def kernel_tables(table: ElementTable) -> KernelTables:
     for e in table.elements:
         if e.id == 0:
             continue
-        traits[e.id] = MATTER | (FALLS_FIRST if e.rules[:1] == ("gravity",) else 0)
+        # the fall path holds for an element whose first rule tries just the cell below
+        first = rules.BY_NAME[e.rules[0]] if e.rules else None
+        falls_first = first is not None and first.tiers == ((rules.Z,),)
+        traits[e.id] = MATTER | (FALLS_FIRST if falls_first else 0)
         for name in e.rules:
             if not rules.BY_NAME[name].top_only:
                 reach_bottom[e.id] |= rules.reach(rules.BY_NAME[name])
