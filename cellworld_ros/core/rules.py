@@ -11,6 +11,7 @@ outcome codes, the random bit layout, the partition bits) is defined here, once.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -126,6 +127,7 @@ PERM_CODES = 6 ** len(_random_tiers())
 MAX_CANDIDATES = max(sum(len(t) for t in rule.tiers) for rule in RULES)
 
 
+@lru_cache(maxsize=1)  # the same for every element table (read-only arrays)
 def candidate_orders() -> tuple[np.ndarray, np.ndarray]:
     """The candidate masks of every rule under every order code, and each rule's count.
 
