@@ -41,7 +41,11 @@ class NodeProcess:
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=env or os.environ.copy())
-        self._wait_ready(ready_timeout)
+        try:
+            self._wait_ready(ready_timeout)
+        except BaseException:
+            self.stop()  # a node that never got ready must not outlive its test
+            raise
 
     def _wait_ready(self, timeout: float) -> None:
         deadline = time.time() + timeout
