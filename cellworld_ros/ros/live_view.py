@@ -116,7 +116,8 @@ class LiveView:
 
     def __init__(self, node: Node, server_factory: Callable[[_Listener], Any],
                  world: ServedWorld | None = None, frame_id: str = "world",
-                 step_period_s: float = 0.05) -> None:
+                 step_period_s: float = 0.05,
+                 background: Callable[[Callable[[], None]], None] | None = None) -> None:
         self.node = node
         self.bridge = ExecutorBridge(node)
         self.context = foxglove.Context()
@@ -128,6 +129,9 @@ class LiveView:
         self._inputs: dict[tuple[int, int], _ClientChannel] = {}
         self._services: set[str] = set()
         self._world = world
+        # where a late subscriber's voxel grid is built (the node's view thread), not to hold
+        # up the executor; here where there is none
+        self._background = background or (lambda job: job())
         self._frame_id = frame_id
         self._step_period_s = step_period_s
         self._time_pending: int | None = None
@@ -280,7 +284,7 @@ class LiveView:
                         sink_id=sink_id)
 
     def _send_voxels_to(self, client_id: int) -> None:
-        self._publish_voxels(sink_id=client_id)
+        self._background(lambda: self._publish_voxels(sink_id=client_id))
 
     def _camera_moved(self, name: str, pose: PoseStamped) -> None:
         p, q = pose.pose.position, pose.pose.orientation
@@ -455,12 +459,14 @@ def voxel_grid_message(world: World, colors, frame_id: str, step_period_s: float
         data=voxel_grid.voxel_bytes(world.grid, colors))
 
 
-def serve(node: Node, config, world: ServedWorld, outputs: Outputs) -> LiveView | None:
+def serve(node: Node, config, world: ServedWorld, outputs: Outputs,
+          background: Callable[[Callable[[], None]], None] | None = None) -> LiveView | None:
     """The node's live view at ``config.live_view_host:live_view_port``, with everything the
     node publishes through ``outputs`` and every service of the node mirrored (None where it is
-    off or cannot start)."""
+    off or cannot start); ``background`` runs a job on the node's view thread."""
     view = LiveView.start(node, config.live_view_host, config.live_view_port, world=world,
-                          frame_id=config.frame_id, step_period_s=config.step_period_s)
+                          frame_id=config.frame_id, step_period_s=config.step_period_s,
+                          background=background)
     if view is not None:
         view.mirror_outputs(outputs)
         view.mirror_services()

@@ -106,9 +106,11 @@ class CellworldNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self.brush = Brush(self, self.served.table, lambda: self.served.state,
-                           lambda: self.config, {"spawn": self._spawn, "remove": self._remove})
-        self.live = live_view.serve(self, self.config, self.served, self.outputs)
+        self.brush = Brush(self, self.served.table, lambda: self.served.state, lambda: self.config,
+                           {"spawn": self._service(self._spawn),
+                            "remove": self._service(self._remove)})
+        self.live = live_view.serve(self, self.config, self.served, self.outputs,
+                                    lambda job: self.views.run("voxel_grid", job))
 
         self._publish_world_info()
         self._publish_clock()
