@@ -13,6 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
+from cellworld_ros.ros import live_view
 from cellworld_ros.ros.live_view import LiveView
 from cellworld_ros.ros.messages import sim_time
 from cellworld_ros.ros.node import LATCHED
@@ -87,3 +88,20 @@ def test_camera_topics_and_frames_reach_a_late_client_and_set_pose_runs_on_the_e
     msg, thread = received[0]
     assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == (4.0, 5.0, 6.0)
     assert thread is executor_thread  # handed to the executor, not run on the SDK's thread
+
+
+def test_nothing_is_serialized_for_a_channel_nobody_subscribes(camera_node, js, monkeypatch):
+    outputs, port, _, _ = camera_node
+    serialized = []
+    original = live_view.serialize_message
+    monkeypatch.setattr(live_view, "serialize_message",
+                        lambda msg: serialized.append(type(msg).__name__) or original(msg))
+    image = Image(header=Header(stamp=sim_time(1, 0.05)), height=1, width=1, encoding="mono8",
+                  step=1, data=b"\x07")
+    for _ in range(20):
+        outputs.publish("image", image)
+    assert serialized == []  # no client: the live view did nothing with them
+    plan = {"subscribe": {"/cellworld/camera/front/image_raw": 1}}
+    seen = js.run("probe.js", f"ws://127.0.0.1:{port}", json.dumps(plan))["received"]
+    assert seen["/cellworld/camera/front/image_raw"][0]["message"]["data"] == {"bytes": 1}
+    assert serialized == ["Image"]  # the latched one, for the new subscriber
