@@ -15,6 +15,7 @@ import os
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,6 +25,9 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import CameraInfo, Image
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
@@ -31,16 +35,22 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, Simulation, set_threads, threading_layer
+from ..render.camera import CameraError, Intrinsics, framing
+from ..render.renderers import RendererPool, VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import live_view, messages, parameters, requests
 from .brush import Brush
 from .faults import STEPPING, Faults
 from .outputs import Outputs
+from .cameras import messages as camera_messages
+from .cameras.poses import pose_from_message
+from .cameras.schedule import CameraState
+from .cameras.settings import changed_settings, settings_from_values, split_camera_parameter
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
-from .views import MarkerCap, ViewThread
+from .views import MarkerCap, ViewThread, WorldCopy
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -79,6 +89,7 @@ class CellworldNode(Node):
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
         self._marker_cap = MarkerCap()
+        self._view_copy = WorldCopy()  # what view jobs build from, off the world's lock
 
         self.outputs = Outputs(self)
         self.outputs.add("world_info", String, "~/world_info", LATCHED)
@@ -87,6 +98,11 @@ class CellworldNode(Node):
         self.outputs.add("edits", ParameterEvent, "~/edits", EDITS_QOS)
         self.outputs.add("clock", Clock, "/clock", LATCHED)
         self.outputs.add("diagnostics", DiagnosticArray, "/diagnostics", 10)
+        self.cameras = self._declare_cameras()
+        self._renderers = RendererPool()  # used on the view thread only
+        self._camera_timers: dict = {}
+        for name in self.cameras:
+            self._wire_camera(name)
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._service(self._spawn))
@@ -116,6 +132,8 @@ class CellworldNode(Node):
         self._publish_clock()
         self._publish_points(force=True)
         self._publish_markers(force=True)
+        for name in self.cameras:
+            self._publish_camera_pose(name)
         w = self.served.state
         self.get_logger().info(
             f"scene {self.served.scene.name!r}: {list(w.shape)} cells of {w.voxel_size} m, "
@@ -124,12 +142,13 @@ class CellworldNode(Node):
 
     # -- plumbing ----------------------------------------------------------------------------
     def _timer(self, part: str, fn):
-        """A timer callback: a fault stops ``part`` (stepping: pauses), reported once."""
-        def tick() -> None:
+        """A timer (or subscription) callback: a fault stops ``part`` (stepping: pauses),
+        reported once."""
+        def tick(*args) -> None:
             if part in self.faults:
                 return
             try:
-                fn()
+                fn(*args)
             except Exception as exc:  # noqa: BLE001 - a fault stops its part, not the node
                 if self.context.ok():
                     if part == STEPPING:
@@ -234,12 +253,11 @@ class CellworldNode(Node):
     def _publish_points(self, force: bool = False) -> None:
         if not self._due("points", force):
             return
-        with self.served.lock:  # a copy: the view thread builds while the world steps on
-            self._published["points"] = self.served.version
-            world = self.served.state.copy()
+        self._published["points"] = self.served.version
         config, table = self.config, self.served.table
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             self.outputs.publish("points", messages.point_cloud(
                 world, table, config.frame_id, config.step_period_s, config.points_mode))
         self._in_background("points", job, force)
@@ -253,7 +271,6 @@ class CellworldNode(Node):
             total = int(self.served.simulation.counts()[1:].sum())
             stamp = self._stamp()
             decision = self._marker_cap.decide(total, cap)
-            world = self.served.state.copy() if decision == "publish" else None
         if decision == "skip":
             return
         if decision == "delete":
@@ -266,10 +283,12 @@ class CellworldNode(Node):
         table, frame_id = self.served.table, self.config.frame_id
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             centres = centres_by_element(world.grid, world.origin, world.voxel_size,
                                          [e.id for e in table.elements if e.id])
             self.outputs.publish("markers", messages.element_markers(
-                centres, table, frame_id, stamp, world.voxel_size))
+                centres, table, frame_id, messages.sim_time(world.step, self.config.step_period_s),
+                world.voxel_size))
         self._in_background("markers", job, force)
 
     def destroy_node(self) -> None:
@@ -372,6 +391,10 @@ class CellworldNode(Node):
 
     # -- parameters --------------------------------------------------------------------------
     def _validate_parameters(self, params) -> SetParametersResult:
+        try:
+            changed_settings(self._camera_values(), _camera_changes(params))
+        except CameraError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         for p in params:
             if p.name == "points_mode" and p.value not in POINTS_MODES:
                 return SetParametersResult(
@@ -382,10 +405,108 @@ class CellworldNode(Node):
         values = {name: self.get_parameter(name).value for name in parameters.SPECS}
         self.config = parameters.config_from_values(values)
         self.served.max_edit_cells = self.config.max_edit_cells
-        if any(p.name.endswith("_rate_hz") for p in params):
+        if any(p.name.endswith("_rate_hz") and not split_camera_parameter(p.name) for p in params):
             self._restart_timers()
         if any(p.name in ("points_mode", "markers_max_voxels") for p in params):
             self._published = {"points": -1, "markers": -1}
+        for name, (values, settings) in changed_settings(self._camera_values(),
+                                                         _camera_changes(params)).items():
+            rate = self.cameras[name].settings.rate_hz
+            self.cameras[name].reconfigure(values, settings)
+            if settings.rate_hz != rate:
+                self._start_camera_timer(name)
+            self._publish_camera_pose(name)
+
+    # -- cameras -----------------------------------------------------------------------------
+    def _declare_cameras(self) -> dict[str, CameraState]:
+        """The cameras' parameters (each by default framing the world) and their states."""
+        w = self.served.state
+        low = np.asarray(w.origin, np.float64)
+        position, target = framing(low, low + np.array(w.shape) * w.voxel_size,
+                                   Intrinsics(640, 480, 60.0))
+        values = parameters.declare_cameras(self, {"position": position.tolist(),
+                                                   "look_at": target.tolist()})
+        states = {}
+        for name, v in values.items():
+            try:
+                settings = settings_from_values(name, v)
+            except CameraError as exc:
+                raise ConfigError(str(exc)) from None
+            states[name] = CameraState(settings, v, settings.pose)
+        return states
+
+    def _camera_values(self) -> dict[str, dict]:
+        return {name: state.values for name, state in self.cameras.items()}
+
+    def _wire_camera(self, name: str) -> None:
+        base = f"~/camera/{name}"
+        topics = [(key, Image, suffix) for key, suffix, _, _ in camera_messages.IMAGES]
+        topics += [(key, CameraInfo, suffix) for key, suffix in camera_messages.INFOS]
+        for key, msg_type, suffix in topics + [("pose", PoseStamped, "pose")]:
+            # a profile of its own: rclpy writes the overridden policies into the one it gets
+            qos = QoSProfile(depth=LATCHED.depth, reliability=LATCHED.reliability,
+                             durability=LATCHED.durability)
+            self.outputs.add(f"camera.{name}.{key}", msg_type, f"{base}/{suffix}", qos,
+                             qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self.create_subscription(PoseStamped, f"{base}/set_pose", self._timer(
+            f"camera.{name}", lambda msg: self._set_pose(name, msg)), 10)
+        self._start_camera_timer(name)
+
+    def _start_camera_timer(self, name: str) -> None:
+        if name in self._camera_timers:
+            self.destroy_timer(self._camera_timers.pop(name))
+        self._camera_timers[name] = self.create_timer(
+            1.0 / self.cameras[name].settings.rate_hz,
+            self._timer(f"camera.{name}", lambda: self._render_camera(name)))
+
+    def _camera_watched(self, name: str) -> bool:
+        return any(self.outputs.subscribers(f"camera.{name}.{key}")
+                   for key, _, _, _ in camera_messages.IMAGES)
+
+    def _render_camera(self, name: str) -> None:
+        """A tick of camera ``name``: render on the view thread if it is due."""
+        view, state = f"camera.{name}", self.cameras[name]
+        if not self.views.may_run(view):
+            return
+        with self.served.lock:
+            version = self.served.version
+            if not state.due(version, self._camera_watched(name)):
+                return
+            w = self.served.state
+            scene = VoxelScene(w.grid.copy(), w.origin, w.voxel_size, self.served.table.colors,
+                               version)
+            stamp = self._stamp()
+        state.rendering(version)
+        settings, pose, frame_id = state.settings, state.pose, self.config.frame_id
+
+        def job() -> None:
+            frame = self._renderers.get(settings.renderer).render(scene, settings.camera(pose))
+            for key, msg in camera_messages.frame_messages(name, frame, settings.intrinsics, pose,
+                                                           frame_id, stamp).items():
+                self.outputs.publish(f"camera.{name}.{key}", msg)
+        self._in_background(view, job, force=False)
+
+    def _publish_camera_pose(self, name: str) -> None:
+        self.outputs.publish(f"camera.{name}.pose", camera_messages.pose_stamped(
+            self.cameras[name].pose, self.config.frame_id, self._stamp()))
+
+    def _set_pose(self, name: str, msg: PoseStamped) -> None:
+        state = self.cameras[name]
+        try:
+            pose = pose_from_message(msg, self.config.frame_id)
+        except CameraError as exc:
+            if state.bad_poses.should_warn():
+                self.get_logger().warning(f"camera {name!r}: {exc} (further bad poses are "
+                                          f"ignored silently until a good one)")
+            return
+        state.bad_poses.good()
+        state.move(pose)
+        self._publish_camera_pose(name)
+
+
+def _camera_changes(params) -> dict[str, object]:
+    """The ``cameras.<name>.<field>`` parameters among ``params``, by name."""
+    return {p.name: p.value for p in params if split_camera_parameter(p.name)}
 
 
 def _parameter(name: str, value) -> Parameter:

@@ -1,6 +1,6 @@
 """The benchmark command: ``./dev bench`` (console script ``cellworld_bench``).
 
-Times the core library on the fixed scenes of performance.md with 1 and 2 threads, the node's
+Times the core library on the fixed scenes of docs/performance.md with 1 and 2 threads, the node's
 own figures (cloud, start-up, live step rate, memory, service round trips), writes
 ``bench/results.json`` and the table in README.md. Progress goes to stderr; a full run takes a
 few minutes on the 2-core machine.
@@ -85,8 +85,10 @@ def memory_floor_ms(grid: np.ndarray) -> float:
     return 1e3 * statistics.median(times)
 
 
-def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
-    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> tuple[float, dict]:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first), and the share of
+    the timed steps' blocks that took each path of the kernel (settled, nothing, fall,
+    general; the same in every run)."""
     results = []
     for _ in range(RUNS):
         sim = make()
@@ -94,13 +96,16 @@ def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
             if each:
                 each(sim)
             sim.step()
+        sim.block_paths(reset=True)
         start = time.perf_counter()
         for _ in range(steps):
             if each:
                 each(sim)
             sim.step()
         results.append((time.perf_counter() - start) / steps)
-    return statistics.median(results)
+    paths = sim.block_paths()
+    total = max(sum(paths.values()), 1)
+    return statistics.median(results), {p: round(n / total, 4) for p, n in paths.items()}
 
 
 def step_rows(sizes, table) -> list[dict]:
@@ -110,14 +115,15 @@ def step_rows(sizes, table) -> list[dict]:
         for threads in (1, 2):
             set_threads(threads)
             progress(f"storm {size}^3, {threads} thread(s)")
-            s = time_steps(lambda: bench_scenes.storm(size, table))
+            s, paths = time_steps(lambda: bench_scenes.storm(size, table))
             cells = size ** 3
             rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s=round(cells / s),
                                cell_updates_per_s_per_core=round(cells / s / threads),
                                memory_floor_ms=round(floor, 3),
-                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -142,10 +148,11 @@ def settled_rows(size, table) -> list[dict]:
                 prepare(sim)
                 return sim
             # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
-            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
+            s, paths = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
-                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -281,6 +288,13 @@ def soak_rows(quick: bool) -> list[dict]:
 
 # -- the node -------------------------------------------------------------------------------
 
+def resident_kb(pid: int) -> dict[str, int]:
+    """VmRSS (now) and VmHWM (peak) of a process, in kB."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    return {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
+            if line.startswith(("VmRSS", "VmHWM"))}
+
+
 def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
@@ -383,9 +397,7 @@ def node_rows(quick: bool) -> list[dict]:
                           "points_rate_hz": 2.0}) as node:
             client.wait_for(clouds, timeout=120)
             time.sleep(4)
-            status = Path(f"/proc/{node.proc.pid}/status").read_text()
-            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
-                   if line.startswith(("VmRSS", "VmHWM"))}
+            rss = resident_kb(node.proc.pid)
         rows.append(record("memory", 256, "island", 2, mb=round(rss["VmHWM"] / 1024, 1),
                            rss_now_mb=round(rss["VmRSS"] / 1024, 1),
                            what="peak resident memory of the whole node, full cloud published"))
@@ -444,6 +456,112 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+def _record_rows(quick: bool) -> list[dict]:
+    from .bench_record import record_rows
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return record_rows(quick, record)
+
+
+# -- cameras --------------------------------------------------------------------------------
+
+CAMERA_FRAMES = 20
+
+
+def _framing_camera(world):
+    from ..render.camera import Camera, Intrinsics, Pose, framing
+    k = Intrinsics(640, 480, 60.0)
+    low = np.asarray(world.origin, np.float64)
+    position, target = framing(low, low + np.array(world.shape) * world.voxel_size, k)
+    return Camera(k, Pose.looking_at(position, target))
+
+
+def camera_rows(size: int, table) -> list[dict]:
+    """Each renderer alone, 640 x 480, rgb + depth + labels, 2 threads, on the settled island:
+    ``rest`` (the same world every frame) and ``changing`` (a step between frames, not timed)."""
+    from ..render.renderers import RENDERERS, VoxelScene, make_renderer
+    island = config_dir() / "scenes" / "island.yaml"
+    progress(f"building the rest scene at {size}^3 for the cameras")
+    settled = bench_scenes.rest(size, table, island, progress)
+    camera = _framing_camera(settled.world)
+    set_threads(2)
+    rows = []
+    for renderer in RENDERERS:
+        for scene in ("rest", "changing"):
+            progress(f"camera {renderer}, {scene} {size}^3, 640x480")
+            sim = Simulation(settled.world.copy(), table)
+            r = make_renderer(renderer)
+            times, cpu, version = [], [], 0
+
+            def frame(version: int):
+                w = sim.world
+                start, start_cpu = time.perf_counter(), time.process_time()
+                out = r.render(VoxelScene(w.grid, w.origin, w.voxel_size, table.colors, version),
+                               camera)
+                times.append(time.perf_counter() - start)
+                cpu.append(time.process_time() - start_cpu)
+                return out
+            frame(version)  # warm: the JIT, the coarse grid or the mesh
+            times.clear()
+            cpu.clear()
+            for _ in range(CAMERA_FRAMES):
+                if scene == "changing":
+                    bench_scenes.sand_stream(sim)
+                    sim.step()
+                    version += 1
+                out = frame(version)
+            ms = 1e3 * statistics.median(times)
+            rows.append(record("camera", size, scene, 2, renderer=renderer,
+                               frames_per_s=round(1e3 / ms, 1), ms=round(ms, 2),
+                               # CPU seconds of all threads a frame: on a shared machine the
+                               # wall time suffers from other load, this much less
+                               cpu_ms=round(1e3 * statistics.median(cpu), 2),
+                               hit_fraction=round(float((out.labels != 0).mean()), 3),
+                               what="renderer alone, 640x480 rgb+depth+labels, shading and "
+                                    "shadows included" + (", a step between frames (not timed)"
+                                                          if scene == "changing" else "")))
+    return rows
+
+
+def camera_node_rows() -> list[dict]:
+    """The live node's camera rate (20 Hz camera, stepping the island at 20 Hz) and a 256^3
+    node's resident memory with one camera rendering to a subscriber."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Image
+
+    from .harness import Client, NodeProcess
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rows = []
+    with Client("cellworld_bench_camera") as client:
+        progress("live node camera rate: camera at 20 Hz, stepping the island at 20 Hz")
+        with NodeProcess({"scene": "island", "step_rate_hz": 20.0, "cameras.main.rate_hz": 20.0}):
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            diagnostics = client.collect("/diagnostics", DiagnosticArray, qos=10)
+            client.wait_for(images, count=5, timeout=60)
+            start, first = time.perf_counter(), len(images)
+            time.sleep(10.0)
+            frames = (len(images) - first) / (time.perf_counter() - start)
+            msg = diagnostics[-1]
+            step_rate = float({kv.key: kv.value for kv in msg.status[0].values}["step_rate_hz"])
+            client.stop_collecting(images)
+        rows.append(record("camera", 128, "island_node", 2, renderer="traversal",
+                           frames_per_s=round(frames, 1), steps_per_s=round(step_rate, 1),
+                           what="live node: 640x480 camera at rate_hz 20 while stepping the "
+                                "island at 20 Hz, frames received in another process"))
+        progress("resident memory of a 256^3 island node with one camera")
+        with NodeProcess({"scene": "island", "world_size": [256, 256, 256]}) as node:
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            client.wait_for(images, count=5, timeout=180)
+            time.sleep(3)
+            rss = resident_kb(node.proc.pid)
+        rows.append(record("memory", 256, "island_camera", 2, mb=round(rss["VmHWM"] / 1024, 1),
+                           rss_now_mb=round(rss["VmRSS"] / 1024, 1),
+                           what="peak resident memory of the whole node, one 640x480 camera "
+                                "rendering to a subscriber while stepping"))
+    return rows
+
+
 def _live_view_rows(quick: bool) -> list[dict]:
     from .bench_live_view import live_view_rows  # imports rclpy: only for this group
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -467,7 +585,8 @@ TARGETS = {
     ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
 }
 #: Figure keys, in the order a row's main figure is picked; units as the table writes them.
-FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB"}
+FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB",
+           "dropped": "dropped"}
 _NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
 
 
@@ -486,8 +605,12 @@ def table_markdown(rows: list[dict]) -> str:
                 continue
             if name.startswith("cell_updates"):
                 value = f"{value / 1e6:.0f} M"
+            elif isinstance(value, dict):  # block_paths: the share of blocks on each path
+                value = ", ".join(f"{p} {100 * share:.0f} %" for p, share in value.items())
             extra.append(f"{name}: {value}")
         target = TARGETS.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        if r["bench"] == "camera" and r.get("renderer", "traversal") != "traversal":
+            target = None  # the camera targets are the default renderer's
         figure += f" [{target}]" if target else ""
         lines.append(f"| {r['bench']} | {r['size']} | {r['scene']} | {r['threads']} | {figure} | "
                      f"{'; '.join(extra)} |")
@@ -507,8 +630,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak",
-                                           "live_view"],
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"],
                         action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
@@ -516,7 +638,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node", "soak", "live_view"]
+    order = ["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -527,6 +649,11 @@ def main(argv: list[str] | None = None) -> int:
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
                "soak": lambda: soak_rows(args.quick),
+               "record": lambda: _record_rows(args.quick),
+               # the node rows first: after Open3D ran in this process, this process's
+               # subscriptions received no images from the node (seen once, not understood)
+               "camera": lambda: ([] if args.quick else camera_node_rows())
+               + camera_rows(64 if args.quick else 128, table),
                "live_view": lambda: _live_view_rows(args.quick)}
     for group in order:
         if group in groups:
