@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections import deque
 import threading
 import time
 from dataclasses import dataclass, field
@@ -46,7 +47,10 @@ from .outputs import Outputs
 from .served_world import ServedWorld
 
 #: Messages queued per client before the oldest is dropped.
-BACKLOG = 4
+BACKLOG = 8
+#: A new subscriber's latched messages go out one per this period: a client subscribing to
+#: every channel at once would otherwise get more of them at once than its backlog holds.
+LATCHED_PERIOD_S = 0.02
 #: Server time goes out at most this often.
 TIME_RATE_HZ = 30.0
 #: How long an SDK callback waits for the executor (a service call, a parameter request).
@@ -91,7 +95,7 @@ class _Listener(ServerListener):
         self.view = view
 
     def on_subscribe(self, client, channel) -> None:
-        self.view.bridge.run(lambda: self.view._send_latched(channel.id, client.id))
+        self.view.bridge.run(lambda: self.view._subscribed(channel.id, client.id))
 
     def on_client_advertise(self, client, channel) -> None:
         topic, encoding = channel.topic, channel.encoding
@@ -145,6 +149,9 @@ class LiveView:
                          self.frames.id(): self._send_frames_to}
         self.server = server_factory(_Listener(self))
         self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
+        self._latched_due: deque[tuple[int, int]] = deque()  # (channel id, client id)
+        self._latched_timer = node.create_timer(LATCHED_PERIOD_S, self._send_next_latched)
+        self._latched_timer.cancel()
         self._time_timer.cancel()
         node.add_post_set_parameters_callback(self._parameters_changed)
 
@@ -190,7 +197,12 @@ class LiveView:
         for publisher in self.node.publishers:
             if publisher.topic_name not in NOT_MIRRORED:
                 self._mirror(publisher.topic_name, publisher.msg_type)
-        outputs.add_listener(self._published)
+        outputs.add_listener(self._published, self._audience)
+
+    def _audience(self, topic: str) -> int:
+        """1 where a client subscribes to ``topic``'s channel (the node then renders for it)."""
+        mirror = self._by_topic.get(topic)
+        return int(mirror is not None and mirror.channel.has_sinks())
 
     def _mirror(self, topic: str, msg_type) -> _Mirror:
         """The channel of ``topic`` (created on first use). A latched topic keeps its last
@@ -256,14 +268,25 @@ class LiveView:
             return time.time_ns()
         return int(round(self._world.state.step * self._step_period_s * 1e9))
 
-    def _send_latched(self, channel_id: int, client_id: int) -> None:
-        """A new subscriber: the channel's last message (and the time, which a paused world
-        would not send again)."""
+    def _subscribed(self, channel_id: int, client_id: int) -> None:
+        """A new subscriber: the channel's last message, in turn (see LATCHED_PERIOD_S), and
+        the time, which a paused world would not send again."""
         if self._time_pending is None and self._time_last is not None:
             # coalesced: the SDK drops a client whose control queue (BACKLOG) overflows
             self._time_pending = self._time_last
             if self._time_timer.is_canceled():
                 self._time_timer.reset()
+        self._latched_due.append((channel_id, client_id))
+        if self._latched_timer.is_canceled():
+            self._latched_timer.reset()
+
+    def _send_next_latched(self) -> None:
+        if not self._latched_due:
+            self._latched_timer.cancel()
+            return
+        self._send_latched(*self._latched_due.popleft())
+
+    def _send_latched(self, channel_id: int, client_id: int) -> None:
         if channel_id in self._special:
             self._special[channel_id](client_id)
             return

@@ -14,6 +14,8 @@ from rclpy.node import Node
 
 #: ``listener(topic, msg_type, message)``: ``message`` is a message or its serialized bytes.
 Listener = Callable[[str, type, object], None]
+#: ``audience(topic)``: how many subscribers a mirror has for ``topic`` (outside ROS).
+Audience = Callable[[str], int]
 
 
 class Outputs:
@@ -23,6 +25,7 @@ class Outputs:
         self._types: dict[str, type] = {}
         self._counts: dict[str, int] = {}
         self._listeners: list[Listener] = []
+        self._audiences: list[Audience] = []
         self._lock = threading.Lock()  # views publish from their own thread
 
     def add(self, key: str, msg_type: type, topic: str, qos, **kwargs):
@@ -42,8 +45,12 @@ class Outputs:
     def publisher(self, key: str):
         return self._publishers[key]
 
-    def add_listener(self, listener: Listener) -> None:
+    def add_listener(self, listener: Listener, audience: Audience | None = None) -> None:
+        """``listener`` sees every message; ``audience`` says whom it has for a topic, so that
+        what is built only while watched (camera images) is built for them too."""
         self._listeners.append(listener)
+        if audience is not None:
+            self._audiences.append(audience)
 
     def publish(self, key: str, message) -> None:
         """Publish a message, or its serialized bytes, on ``key``."""
@@ -60,4 +67,7 @@ class Outputs:
             return dict(self._counts)
 
     def subscribers(self, key: str) -> int:
-        return self._publishers[key].get_subscription_count()
+        """ROS subscribers of ``key``, and those of the mirrors."""
+        publisher = self._publishers[key]
+        return publisher.get_subscription_count() + sum(
+            audience(publisher.topic_name) for audience in self._audiences)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import GetParameters
 from sensor_msgs.msg import PointCloud2
@@ -38,7 +39,7 @@ def live(request, tmp_path_factory):
 def seen(live, js):
     """What the Foxglove client saw and got back, running the whole scenario once."""
     plan = {"box": BOX, "sand": SAND, "expect_sand": 125, "click": CLICK,
-            "click_json": CLICK_JSON, "frame": "world"}
+            "click_json": CLICK_JSON, "frame": "world", "camera": "main"}
     return js.run("scenario.js", f"ws://127.0.0.1:{live.port}", json.dumps(plan))
 
 
@@ -59,6 +60,9 @@ def test_channels_are_the_node_topics_as_foxglove_bridge_names_them(seen):
     assert channels["/cellworld/voxel_grid"]["schemaName"] == "foxglove.VoxelGrid"
     assert channels["/cellworld/camera_frames"]["schemaName"] == "foxglove.FrameTransforms"
     assert "/clock" not in channels  # simulation time goes out as server time instead
+    for suffix in ("image_raw", "depth/image_raw", "labels/image_raw"):  # the default camera
+        assert channels[f"/cellworld/camera/main/{suffix}"]["schemaName"] == "sensor_msgs/msg/Image"
+    assert channels["/cellworld/camera/main/pose"]["schemaName"] == "geometry_msgs/msg/PoseStamped"
     services = {s["name"]: s["type"] for s in seen["services"]}
     assert set(services) == {f"/cellworld/{name}" for name in SERVICES}
     assert services["/cellworld/spawn"] == "rcl_interfaces/srv/SetParametersAtomically"
@@ -76,6 +80,18 @@ def test_client_decodes_the_world_diagnostics_and_voxel_grid(seen, live, client)
     assert (voxels["columns"], voxels["rows"], voxels["cells"]) == (64, 64, 64 * 64 * 32)
     assert voxels["fields"] == ["red", "green", "blue", "alpha"] and voxels["opaque"] == 0
     assert seen["server_time"] == "0"  # step 0 of a paused world
+
+
+def test_client_decodes_the_camera_image_and_frame(seen, client):
+    image = seen["image"]
+    assert (image["width"], image["height"], image["encoding"]) == (640, 480, "rgb8")
+    assert image["bytes"] == image["step"] * image["height"] == 640 * 480 * 3
+    assert image["frame"] == "main_optical_frame" and image["lit"] and image["logTime"] == "0"
+    pose = client.wait_for(client.collect("/cellworld/camera/main/pose", PoseStamped))
+    [frame] = seen["frames"]
+    assert (frame["parent"], frame["child"]) == ("world", "main_optical_frame")
+    p = pose.pose.position
+    assert frame["translation"] == pytest.approx({"x": p.x, "y": p.y, "z": p.z})
 
 
 def test_spawn_through_foxglove_changes_the_world(seen):
@@ -101,7 +117,9 @@ def test_parameters_set_from_foxglove_reach_the_node(seen, client):
 
 
 def test_clicked_points_from_foxglove_are_brush_strokes_in_edits(seen, client):
-    assert any("clients may publish only on /clicked_point" in s for s in seen["statuses"])
+    [refusal] = [s for s in seen["statuses"] if "clients may publish only on" in s]
+    assert refusal.startswith("cellworld: /cellworld/points (cdr)")
+    assert "/clicked_point" in refusal and "/cellworld/camera/main/set_pose" in refusal
     strokes = [e for e in seen["edits"] if e["request"] == ["sphere", "element", "mode"]]
     assert len(strokes) == 2 and all(e["node"] == "spawn" and e["changed"] > 0 for e in strokes)
     # the node's own ~/edits, read by ROS, holds the same strokes with their spheres
@@ -125,5 +143,7 @@ def test_the_node_topics_agree_with_what_the_client_saw(seen, client):
     stamp = cloud.header.stamp
     assert int(seen["cloud_last"]["logTime"]) == stamp.sec * 10**9 + stamp.nanosec
     topics = set(seen["received_topics"])
-    assert topics == {"/cellworld/points", "/cellworld/markers", "/cellworld/world_info",
-                      "/cellworld/edits", "/diagnostics", "/cellworld/voxel_grid"}
+    assert {"/cellworld/points", "/cellworld/markers", "/cellworld/world_info",
+            "/cellworld/edits", "/diagnostics", "/cellworld/voxel_grid",
+            "/cellworld/camera_frames", "/cellworld/camera/main/image_raw",
+            "/cellworld/camera/main/pose"} <= topics

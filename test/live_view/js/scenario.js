@@ -25,7 +25,7 @@ async function main() {
   client.subscribe([...client.channels.values()]);
   // (the paused, empty world has no edits yet: ~/edits is checked after the spawn)
   const topics = ["/cellworld/points", "/cellworld/world_info", "/diagnostics", "/cellworld/voxel_grid",
-    "/cellworld/markers"];
+    "/cellworld/markers", "/cellworld/camera_frames", `/cellworld/camera/${plan.camera}/image_raw`];
   await client.waitFor(() => topics.every((t) => client.messages(t).length > 0),
     () => `a message on each of ${topics.filter((t) => client.messages(t).length === 0)}`);
   await client.waitFor(() => client.times.length > 0, "server time");
@@ -36,6 +36,15 @@ async function main() {
   out.diagnostics = Object.fromEntries(diag.status[0].values.map((kv) => [kv.key, kv.value]));
   out.voxels_before = voxelSummary(client.messages("/cellworld/voxel_grid")[0].message);
   out.server_time = client.times[client.times.length - 1].toString();
+  const image = client.messages(`/cellworld/camera/${plan.camera}/image_raw`)[0];
+  out.image = {
+    width: image.message.width, height: image.message.height, encoding: image.message.encoding,
+    step: image.message.step, bytes: image.message.data.length, frame: image.message.header.frame_id,
+    lit: image.message.data.some((v) => v !== image.message.data[0]), logTime: image.logTime.toString(),
+  };
+  out.frames = client.messages("/cellworld/camera_frames")[0].message.transforms.map((t) => ({
+    parent: t.parentFrameId, child: t.childFrameId, translation: t.translation,
+  }));
 
   // spawn through the Foxglove service
   const reply = await client.callService("/cellworld/spawn", {
