@@ -236,6 +236,10 @@ def soak_rows(quick: bool) -> list[dict]:
         def values(after: int) -> dict:
             msg = client.wait_for(diag, count=after, timeout=30)[-1]
             return {kv.key: kv.value for kv in msg.status[0].values}
+        # one edit of each kind first: their code (and numba's cache of it) loads on first use,
+        # a one-time cost that is not growth
+        client.edit("/cellworld/spawn", box=[1.0, 1.0, 3.0, 1.5, 1.5, 3.5], element="sand")
+        client.edit("/cellworld/remove", box=[1.0, 1.0, 3.0, 1.5, 1.5, 3.5])
         time.sleep(3)
         before_rate = float(values(len(diag) + 2)["step_rate_hz"])
         before_mb = _rss_mb(node.proc.pid)
