@@ -15,7 +15,6 @@ import os
 import sys
 import time
 
-import numpy as np
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from diagnostic_msgs.msg import DiagnosticArray
@@ -35,17 +34,15 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, Simulation, set_threads, threading_layer
-from ..render.camera import CameraError, Intrinsics, framing
-from ..render.renderers import RendererPool, VoxelScene
+from ..render.renderers import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import messages, parameters, requests
 from .faults import STEPPING, Faults
 from .outputs import Outputs
 from .cameras import messages as camera_messages
-from .cameras.poses import pose_from_message
-from .cameras.schedule import CameraState
-from .cameras.settings import changed_settings, settings_from_values, split_camera_parameter
+from .cameras.rig import CameraRig, output_key
+from .cameras.settings import split_camera_parameter
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
@@ -96,10 +93,9 @@ class CellworldNode(Node):
         self.outputs.add("edits", ParameterEvent, "~/edits", EDITS_QOS)
         self.outputs.add("clock", Clock, "/clock", LATCHED)
         self.outputs.add("diagnostics", DiagnosticArray, "/diagnostics", 10)
-        self.cameras = self._declare_cameras()
-        self._renderers = RendererPool()  # used on the view thread only
+        self.cameras = CameraRig.declare(self, self.served.state)
         self._camera_timers: dict = {}
-        for name in self.cameras:
+        for name in self.cameras.names:
             self._wire_camera(name)
 
         edit = SetParametersAtomically
@@ -124,7 +120,7 @@ class CellworldNode(Node):
         self._publish_clock()
         self._publish_points(force=True)
         self._publish_markers(force=True)
-        for name in self.cameras:
+        for name in self.cameras.names:
             self._publish_camera_pose(name)
         w = self.served.state
         self.get_logger().info(
@@ -208,6 +204,7 @@ class CellworldNode(Node):
         """``set_paused false``, a reset or a load: every faulted part tries again."""
         self.faults.clear()
         self._published = {"points": -1, "markers": -1}
+        self.cameras.forget_frames()
 
     # -- stepping and publishing -------------------------------------------------------------
     def _step_tick(self) -> None:
@@ -381,10 +378,9 @@ class CellworldNode(Node):
 
     # -- parameters --------------------------------------------------------------------------
     def _validate_parameters(self, params) -> SetParametersResult:
-        try:
-            changed_settings(self._camera_values(), _camera_changes(params))
-        except CameraError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+        refusal = self.cameras.refusal(params)
+        if refusal:
+            return SetParametersResult(successful=False, reason=refusal)
         for p in params:
             if p.name == "points_mode" and p.value not in POINTS_MODES:
                 return SetParametersResult(
@@ -399,35 +395,12 @@ class CellworldNode(Node):
             self._restart_timers()
         if any(p.name in ("points_mode", "markers_max_voxels") for p in params):
             self._published = {"points": -1, "markers": -1}
-        for name, (values, settings) in changed_settings(self._camera_values(),
-                                                         _camera_changes(params)).items():
-            rate = self.cameras[name].settings.rate_hz
-            self.cameras[name].reconfigure(values, settings)
-            if settings.rate_hz != rate:
+        for name, rate_changed in self.cameras.apply(params):
+            if rate_changed:
                 self._start_camera_timer(name)
             self._publish_camera_pose(name)
 
     # -- cameras -----------------------------------------------------------------------------
-    def _declare_cameras(self) -> dict[str, CameraState]:
-        """The cameras' parameters (each by default framing the world) and their states."""
-        w = self.served.state
-        low = np.asarray(w.origin, np.float64)
-        position, target = framing(low, low + np.array(w.shape) * w.voxel_size,
-                                   Intrinsics(640, 480, 60.0))
-        values = parameters.declare_cameras(self, {"position": position.tolist(),
-                                                   "look_at": target.tolist()})
-        states = {}
-        for name, v in values.items():
-            try:
-                settings = settings_from_values(name, v)
-            except CameraError as exc:
-                raise ConfigError(str(exc)) from None
-            states[name] = CameraState(settings, v, settings.pose)
-        return states
-
-    def _camera_values(self) -> dict[str, dict]:
-        return {name: state.values for name, state in self.cameras.items()}
-
     def _wire_camera(self, name: str) -> None:
         base = f"~/camera/{name}"
         topics = [(key, Image, suffix) for key, suffix, _, _ in camera_messages.IMAGES]
@@ -436,7 +409,7 @@ class CellworldNode(Node):
             # a profile of its own: rclpy writes the overridden policies into the one it gets
             qos = QoSProfile(depth=LATCHED.depth, reliability=LATCHED.reliability,
                              durability=LATCHED.durability)
-            self.outputs.add(f"camera.{name}.{key}", msg_type, f"{base}/{suffix}", qos,
+            self.outputs.add(output_key(name, key), msg_type, f"{base}/{suffix}", qos,
                              qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(PoseStamped, f"{base}/set_pose", self._timer(
             f"camera.{name}", lambda msg: self._set_pose(name, msg)), 10)
@@ -446,57 +419,36 @@ class CellworldNode(Node):
         if name in self._camera_timers:
             self.destroy_timer(self._camera_timers.pop(name))
         self._camera_timers[name] = self.create_timer(
-            1.0 / self.cameras[name].settings.rate_hz,
+            1.0 / self.cameras.states[name].settings.rate_hz,
             self._timer(f"camera.{name}", lambda: self._render_camera(name)))
 
-    def _camera_watched(self, name: str) -> bool:
-        return any(self.outputs.subscribers(f"camera.{name}.{key}")
-                   for key, _, _, _ in camera_messages.IMAGES)
-
     def _render_camera(self, name: str) -> None:
-        """A tick of camera ``name``: render on the view thread if it is due."""
-        view, state = f"camera.{name}", self.cameras[name]
+        """A tick of camera ``name``: when due, render a copy of the world on the view thread."""
+        view = f"camera.{name}"
         if not self.views.may_run(view):
             return
+        watched = any(self.outputs.subscribers(output_key(name, key))
+                      for key, _, _, _ in camera_messages.IMAGES)
         with self.served.lock:
-            version = self.served.version
-            if not state.due(version, self._camera_watched(name)):
+            if not self.cameras.due(name, self.served.version, watched):
                 return
             w = self.served.state
             scene = VoxelScene(w.grid.copy(), w.origin, w.voxel_size, self.served.table.colors,
-                               version)
+                               self.served.version)
             stamp = self._stamp()
-        state.rendering(version)
-        settings, pose, frame_id = state.settings, state.pose, self.config.frame_id
-
-        def job() -> None:
-            frame = self._renderers.get(settings.renderer).render(scene, settings.camera(pose))
-            for key, msg in camera_messages.frame_messages(name, frame, settings.intrinsics, pose,
-                                                           frame_id, stamp).items():
-                self.outputs.publish(f"camera.{name}.{key}", msg)
-        self._in_background(view, job, force=False)
+        self._in_background(view, self.cameras.frame_job(name, scene, stamp, self.config.frame_id,
+                                                         self.outputs.publish), force=False)
 
     def _publish_camera_pose(self, name: str) -> None:
-        self.outputs.publish(f"camera.{name}.pose", camera_messages.pose_stamped(
-            self.cameras[name].pose, self.config.frame_id, self._stamp()))
+        self.outputs.publish(output_key(name, "pose"), self.cameras.pose_message(
+            name, self.config.frame_id, self._stamp()))
 
     def _set_pose(self, name: str, msg: PoseStamped) -> None:
-        state = self.cameras[name]
-        try:
-            pose = pose_from_message(msg, self.config.frame_id)
-        except CameraError as exc:
-            if state.bad_poses.should_warn():
-                self.get_logger().warning(f"camera {name!r}: {exc} (further bad poses are "
-                                          f"ignored silently until a good one)")
-            return
-        state.bad_poses.good()
-        state.move(pose)
-        self._publish_camera_pose(name)
-
-
-def _camera_changes(params) -> dict[str, object]:
-    """The ``cameras.<name>.<field>`` parameters among ``params``, by name."""
-    return {p.name: p.value for p in params if split_camera_parameter(p.name)}
+        moved, warning = self.cameras.set_pose(name, msg, self.config.frame_id)
+        if warning:
+            self.get_logger().warning(warning)
+        if moved:
+            self._publish_camera_pose(name)
 
 
 def _parameter(name: str, value) -> Parameter:

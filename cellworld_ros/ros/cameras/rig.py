@@ -1,0 +1,124 @@
+"""The node's cameras as one object: their states, run-time changes of their parameters,
+``set_pose``, and the job that renders and publishes one frame. The node wires topics, timers
+and the view thread to it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+
+from ...core import World
+from ...render.camera import CameraError, Intrinsics, framing
+from ...render.renderers import RendererPool, VoxelScene
+from .. import parameters
+from ..parameters import ConfigError
+from . import messages
+from .poses import pose_from_message
+from .schedule import CameraState
+from .settings import changed_settings, settings_from_values, split_camera_parameter
+
+#: ``publish(output key, message)``
+Publish = Callable[[str, object], None]
+
+
+def output_key(name: str, key: str) -> str:
+    """The node's output key of a camera's stream (``key``: see messages.IMAGES, INFOS)."""
+    return f"camera.{name}.{key}"
+
+
+def _changes(params) -> dict[str, object]:
+    """The ``cameras.<name>.<field>`` parameters among ``params``, by name."""
+    return {p.name: p.value for p in params if split_camera_parameter(p.name)}
+
+
+class CameraRig:
+    def __init__(self, states: dict[str, CameraState]) -> None:
+        self.states = states
+        self._renderers = RendererPool()  # used on the view thread only
+
+    @classmethod
+    def declare(cls, node, world: World) -> CameraRig:
+        """Declare the cameras' parameters on ``node`` (each by default framing ``world``);
+        ConfigError names a camera that cannot be used."""
+        low = np.asarray(world.origin, np.float64)
+        position, target = framing(low, low + np.array(world.shape) * world.voxel_size,
+                                   Intrinsics(640, 480, 60.0))
+        values = parameters.declare_cameras(node, {"position": position.tolist(),
+                                                   "look_at": target.tolist()})
+        states = {}
+        for name, v in values.items():
+            try:
+                settings = settings_from_values(name, v)
+            except CameraError as exc:
+                raise ConfigError(str(exc)) from None
+            states[name] = CameraState(settings, v, settings.pose)
+        return cls(states)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.states)
+
+    def _values(self) -> dict[str, dict]:
+        return {name: state.values for name, state in self.states.items()}
+
+    # -- parameters ----------------------------------------------------------------------
+    def refusal(self, params) -> str | None:
+        """Why the parameter change ``params`` must be refused (None: it may go ahead)."""
+        try:
+            changed_settings(self._values(), _changes(params))
+        except CameraError as exc:
+            return str(exc)
+        return None
+
+    def apply(self, params) -> list[tuple[str, bool]]:
+        """Apply an accepted change: (camera, whether its rate changed) for each one touched."""
+        out = []
+        for name, (values, settings) in changed_settings(self._values(),
+                                                         _changes(params)).items():
+            rate = self.states[name].settings.rate_hz
+            self.states[name].reconfigure(values, settings)
+            out.append((name, settings.rate_hz != rate))
+        return out
+
+    # -- poses ---------------------------------------------------------------------------
+    def set_pose(self, name: str, msg: PoseStamped, frame_id: str) -> tuple[bool, str | None]:
+        """Move camera ``name`` to the pose of ``msg``: (moved, a warning to log or None)."""
+        state = self.states[name]
+        try:
+            pose = pose_from_message(msg, frame_id)
+        except CameraError as exc:
+            warn = state.bad_poses.should_warn()
+            return False, (f"camera {name!r}: {exc} (further bad poses are ignored silently "
+                           f"until a good one)") if warn else None
+        state.bad_poses.good()
+        state.move(pose)
+        return True, None
+
+    def pose_message(self, name: str, frame_id: str, stamp) -> PoseStamped:
+        return messages.pose_stamped(self.states[name].pose, frame_id, stamp)
+
+    # -- frames --------------------------------------------------------------------------
+    def due(self, name: str, world_version: int, watched: bool) -> bool:
+        return self.states[name].due(world_version, watched)
+
+    def forget_frames(self) -> None:
+        """Every camera renders again when next due (after its faults were cleared)."""
+        for state in self.states.values():
+            state.shown = None
+
+    def frame_job(self, name: str, scene: VoxelScene, stamp, frame_id: str,
+                  publish: Publish) -> Callable[[], None]:
+        """The view thread's job for one frame of ``scene`` (a copy of the world), as the
+        camera is now; from now on that frame counts as made."""
+        state = self.states[name]
+        state.rendering(scene.version)
+        settings, pose = state.settings, state.pose
+
+        def job() -> None:
+            frame = self._renderers.get(settings.renderer).render(scene, settings.camera(pose))
+            for key, msg in messages.frame_messages(name, frame, settings.intrinsics, pose,
+                                                    frame_id, stamp).items():
+                publish(output_key(name, key), msg)
+        return job
