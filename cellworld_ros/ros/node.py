@@ -37,7 +37,8 @@ from ..core import CellworldError, Simulation, set_threads, threading_layer
 from ..render.renderers import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
-from . import messages, parameters, requests
+from . import live_view, messages, parameters, requests
+from .brush import Brush
 from .faults import STEPPING, Faults
 from .outputs import Outputs
 from .cameras import messages as camera_messages
@@ -46,7 +47,7 @@ from .cameras.settings import split_camera_parameter
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
-from .views import MarkerCap, ViewThread
+from .views import MarkerCap, ViewThread, WorldCopy
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -85,6 +86,7 @@ class CellworldNode(Node):
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
         self._marker_cap = MarkerCap()
+        self._view_copy = WorldCopy()  # what view jobs build from, off the world's lock
 
         self.outputs = Outputs(self)
         self.outputs.add("world_info", String, "~/world_info", LATCHED)
@@ -115,6 +117,10 @@ class CellworldNode(Node):
         self.create_timer(STATUS_PERIOD_S, self._timer("status", self._log_status))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self.brush = Brush(self, self.served.table, lambda: self.served.state,
+                           lambda: self.config, {"spawn": self._spawn, "remove": self._remove})
+        self.live = live_view.serve(self, self.config, self.served, self.outputs)
 
         self._publish_world_info()
         self._publish_clock()
@@ -242,12 +248,11 @@ class CellworldNode(Node):
     def _publish_points(self, force: bool = False) -> None:
         if not self._due("points", force):
             return
-        with self.served.lock:  # a copy: the view thread builds while the world steps on
-            self._published["points"] = self.served.version
-            world = self.served.state.copy()
+        self._published["points"] = self.served.version
         config, table = self.config, self.served.table
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             self.outputs.publish("points", messages.point_cloud(
                 world, table, config.frame_id, config.step_period_s, config.points_mode))
         self._in_background("points", job, force)
@@ -261,7 +266,6 @@ class CellworldNode(Node):
             total = int(self.served.simulation.counts()[1:].sum())
             stamp = self._stamp()
             decision = self._marker_cap.decide(total, cap)
-            world = self.served.state.copy() if decision == "publish" else None
         if decision == "skip":
             return
         if decision == "delete":
@@ -274,13 +278,17 @@ class CellworldNode(Node):
         table, frame_id = self.served.table, self.config.frame_id
 
         def job() -> None:
+            world = self._view_copy.take(self.served)
             centres = centres_by_element(world.grid, world.origin, world.voxel_size,
                                          [e.id for e in table.elements if e.id])
             self.outputs.publish("markers", messages.element_markers(
-                centres, table, frame_id, stamp, world.voxel_size))
+                centres, table, frame_id, messages.sim_time(world.step, self.config.step_period_s),
+                world.voxel_size))
         self._in_background("markers", job, force)
 
     def destroy_node(self) -> None:
+        if self.live is not None:
+            self.live.close()
         self.views.shutdown()
         super().destroy_node()
 

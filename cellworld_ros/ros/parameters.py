@@ -78,8 +78,23 @@ SPECS: dict[str, Spec] = {
     "executor": Spec("single_threaded", _P.PARAMETER_STRING,
                      "the rclpy executor that spins the node: 'single_threaded' or 'events' "
                      "(rclpy.experimental.EventsExecutor)", read_only=True),
+    # the live view (Foxglove WebSocket) and the /clicked_point brush
+    "live_view_host": Spec("127.0.0.1", _P.PARAMETER_STRING,
+                           "address the live view listens on; 0.0.0.0 = every interface "
+                           "(whoever reaches it can edit the world)", read_only=True),
+    "live_view_port": Spec(8765, _P.PARAMETER_INTEGER, "port of the live view; 0 = off",
+                           read_only=True, low=0, high=65535),
+    "brush_element": Spec("sand", _P.PARAMETER_STRING,
+                          "what a /clicked_point stroke spawns; 'vacuum' removes matter there"),
+    "brush_radius": Spec(0.3, _P.PARAMETER_DOUBLE, "radius of a /clicked_point stroke, metres",
+                         low=0.001, high=1000.0),
 }
 EXECUTORS = ("single_threaded", "events")
+
+
+def default_worlds_dir() -> Path:
+    """Where snapshots go when ``worlds_dir`` is '' (``$ROS_HOME/cellworld/worlds``)."""
+    return Path(os.environ.get("ROS_HOME", Path.home() / ".ros")) / "cellworld" / "worlds"
 
 
 class ConfigError(Exception):
@@ -107,6 +122,10 @@ class NodeConfig:
     max_steps_per_call: int
     threads: int
     executor: str
+    live_view_host: str
+    live_view_port: int
+    brush_element: str
+    brush_radius: float
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
@@ -166,8 +185,7 @@ def config_from_values(v: dict) -> NodeConfig:
     if not v["frame_id"]:
         raise ConfigError("parameter 'frame_id' must not be empty")
     elements = Path(v["elements_file"]) if v["elements_file"] else config_dir() / "elements.yaml"
-    ros_home = Path(os.environ.get("ROS_HOME", Path.home() / ".ros"))
-    worlds = Path(v["worlds_dir"]) if v["worlds_dir"] else ros_home / "cellworld" / "worlds"
+    worlds = Path(v["worlds_dir"]) if v["worlds_dir"] else default_worlds_dir()
     return NodeConfig(
         scene=v["scene"], world_size=world_size,
         voxel_size=v["voxel_size"] or None, origin=origin,
@@ -177,12 +195,15 @@ def config_from_values(v: dict) -> NodeConfig:
         points_mode=v["points_mode"], markers_rate_hz=v["markers_rate_hz"],
         markers_max_voxels=v["markers_max_voxels"], worlds_dir=worlds,
         max_edit_cells=v["max_edit_cells"], max_steps_per_call=v["max_steps_per_call"],
-        threads=v["threads"], executor=v["executor"])
+        threads=v["threads"], executor=v["executor"], live_view_host=v["live_view_host"],
+        live_view_port=v["live_view_port"], brush_element=v["brush_element"],
+        brush_radius=v["brush_radius"])
 
 
 #: Parameters that may change while the node runs, and how each is checked.
 RUNTIME = ("step_rate_hz", "points_rate_hz", "points_mode", "markers_rate_hz",
-           "markers_max_voxels", "max_edit_cells", "max_steps_per_call")
+           "markers_max_voxels", "max_edit_cells", "max_steps_per_call", "brush_element",
+           "brush_radius")
 
 
 # -- cameras ----------------------------------------------------------------------------------

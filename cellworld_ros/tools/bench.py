@@ -1,6 +1,6 @@
 """The benchmark command: ``./dev bench`` (console script ``cellworld_bench``).
 
-Times the core library on the fixed scenes of performance.md with 1 and 2 threads, the node's
+Times the core library on the fixed scenes of docs/performance.md with 1 and 2 threads, the node's
 own figures (cloud, start-up, live step rate, memory, service round trips), writes
 ``bench/results.json`` and the table in README.md. Progress goes to stderr; a full run takes a
 few minutes on the 2-core machine.
@@ -85,8 +85,10 @@ def memory_floor_ms(grid: np.ndarray) -> float:
     return 1e3 * statistics.median(times)
 
 
-def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
-    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> tuple[float, dict]:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first), and the share of
+    the timed steps' blocks that took each path of the kernel (settled, nothing, fall,
+    general; the same in every run)."""
     results = []
     for _ in range(RUNS):
         sim = make()
@@ -94,13 +96,16 @@ def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
             if each:
                 each(sim)
             sim.step()
+        sim.block_paths(reset=True)
         start = time.perf_counter()
         for _ in range(steps):
             if each:
                 each(sim)
             sim.step()
         results.append((time.perf_counter() - start) / steps)
-    return statistics.median(results)
+    paths = sim.block_paths()
+    total = max(sum(paths.values()), 1)
+    return statistics.median(results), {p: round(n / total, 4) for p, n in paths.items()}
 
 
 def step_rows(sizes, table) -> list[dict]:
@@ -110,14 +115,15 @@ def step_rows(sizes, table) -> list[dict]:
         for threads in (1, 2):
             set_threads(threads)
             progress(f"storm {size}^3, {threads} thread(s)")
-            s = time_steps(lambda: bench_scenes.storm(size, table))
+            s, paths = time_steps(lambda: bench_scenes.storm(size, table))
             cells = size ** 3
             rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s=round(cells / s),
                                cell_updates_per_s_per_core=round(cells / s / threads),
                                memory_floor_ms=round(floor, 3),
-                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -142,10 +148,11 @@ def settled_rows(size, table) -> list[dict]:
                 prepare(sim)
                 return sim
             # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
-            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
+            s, paths = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
-                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -449,6 +456,13 @@ def cloud_row() -> dict:
                   what="built (packed and serialized) and published; subscriber in another process")
 
 
+def _record_rows(quick: bool) -> list[dict]:
+    from .bench_record import record_rows
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return record_rows(quick, record)
+
+
 # -- cameras --------------------------------------------------------------------------------
 
 CAMERA_FRAMES = 20
@@ -548,6 +562,13 @@ def camera_node_rows() -> list[dict]:
     return rows
 
 
+def _live_view_rows(quick: bool) -> list[dict]:
+    from .bench_live_view import live_view_rows  # imports rclpy: only for this group
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return live_view_rows(record, progress, quick)
+
+
 # -- output ---------------------------------------------------------------------------------
 
 #: The targets of docs/performance.md, by (bench, size, scene, threads).
@@ -564,7 +585,8 @@ TARGETS = {
     ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
 }
 #: Figure keys, in the order a row's main figure is picked; units as the table writes them.
-FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB"}
+FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB",
+           "dropped": "dropped"}
 _NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
 
 
@@ -583,6 +605,8 @@ def table_markdown(rows: list[dict]) -> str:
                 continue
             if name.startswith("cell_updates"):
                 value = f"{value / 1e6:.0f} M"
+            elif isinstance(value, dict):  # block_paths: the share of blocks on each path
+                value = ", ".join(f"{p} {100 * share:.0f} %" for p, share in value.items())
             extra.append(f"{name}: {value}")
         target = TARGETS.get((r["bench"], r["size"], r["scene"], r["threads"]))
         if r["bench"] == "camera" and r.get("renderer", "traversal") != "traversal":
@@ -606,7 +630,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "camera"],
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"],
                         action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
@@ -614,7 +638,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node", "soak", "camera"]
+    order = ["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
@@ -625,10 +649,12 @@ def main(argv: list[str] | None = None) -> int:
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
                "soak": lambda: soak_rows(args.quick),
+               "record": lambda: _record_rows(args.quick),
                # the node rows first: after Open3D ran in this process, this process's
                # subscriptions received no images from the node (seen once, not understood)
                "camera": lambda: ([] if args.quick else camera_node_rows())
-               + camera_rows(64 if args.quick else 128, table)}
+               + camera_rows(64 if args.quick else 128, table),
+               "live_view": lambda: _live_view_rows(args.quick)}
     for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]

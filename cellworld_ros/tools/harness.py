@@ -21,6 +21,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from ..ros.paths import share_dir
 
@@ -43,7 +44,10 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 class NodeProcess:
-    """``cellworld_node`` with the given parameters, in its own process."""
+    """``cellworld_node`` with the given parameters, in its own process.
+
+    The live view is off (``live_view_port: 0``) unless ``params`` ask for a port (see
+    :func:`free_port`): tests and benchmarks run nodes in parallel."""
 
     def __init__(self, params: dict | None = None, params_file: Path | None = None,
                  ready_timeout: float = 120.0, command: list[str] | None = None, env=None,
@@ -51,8 +55,8 @@ class NodeProcess:
         args = list(command or NODE_COMMAND) + ["--ros-args"]
         if params_file:
             args += ["--params-file", str(params_file)]
-        for key, value in (params or {}).items():
-            args += ["-p", f"{key}:={_ros_literal(value)}"]
+        for key, value in {"live_view_port": 0, **(params or {})}.items():
+            args += ["-p", f"{key}:={ros_literal(value)}"]
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cellworld-node-{os.getpid()}-{time.time_ns()}.log"
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
@@ -92,6 +96,14 @@ class NodeProcess:
         self.stop()
 
 
+def free_port() -> int:
+    """A TCP port free on this machine now (for a node's live view)."""
+    import socket
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
 def _brief(msg) -> str:
     """A short description of a message, for timeout errors."""
     for field in ("node", "data", "header"):
@@ -100,20 +112,23 @@ def _brief(msg) -> str:
     return type(msg).__name__
 
 
-def _ros_literal(value) -> str:
+def ros_literal(value, separator: str = ",") -> str:
+    """A parameter value as ROS writes it on a command line (``true``, ``[1,2]``)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_ros_literal(v) for v in value) + "]"
+        return "[" + separator.join(ros_literal(v, separator) for v in value) + "]"
     return str(value)
 
 
 class Client:
     """A client node spun in a background thread."""
 
-    def __init__(self, name: str = "cellworld_test_client"):
+    def __init__(self, name: str = "cellworld_test_client", signal_handlers: bool = True):
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # without rclpy's handlers, Ctrl-C is Python's KeyboardInterrupt and SIGTERM the caller's
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.ALL
+                   if signal_handlers else SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -127,9 +142,13 @@ class Client:
         while not self._stop and self.context.ok():
             self.executor.spin_once(timeout_sec=0.05)
 
-    def close(self):
+    def stop_spinning(self):
+        """No more callbacks after this returns (what they wrote can be finished)."""
         self._stop = True
         self._thread.join(5)
+
+    def close(self):
+        self.stop_spinning()
         self.node.destroy_node()
         self.executor.shutdown()
         rclpy.try_shutdown(context=self.context)
@@ -185,17 +204,22 @@ class Client:
 
     def edit(self, service: str, **params):
         """Call a SetParametersAtomically service with ``params``; the SetParametersResult."""
-        def typed(v):  # rclpy refuses a list mixing ints and floats: make it all floats
-            if isinstance(v, list) and any(isinstance(x, float) for x in v):
-                return [float(x) for x in v]
-            return v
-        request = SetParametersAtomically.Request(parameters=[
-            Parameter(k, value=typed(v)).to_parameter_msg() for k, v in params.items()])
+        request = SetParametersAtomically.Request(parameters=parameter_messages(params))
         return self.call(service, SetParametersAtomically, request).result
 
     def edit_raw(self, service: str, parameters: list[ParameterMsg]):
         request = SetParametersAtomically.Request(parameters=parameters)
         return self.call(service, SetParametersAtomically, request).result
+
+
+def parameter_messages(params: dict) -> list[ParameterMsg]:
+    """``{name: value}`` as typed Parameter messages (a list mixing ints and floats becomes all
+    floats: rclpy refuses mixed lists)."""
+    def typed(v):
+        if isinstance(v, list) and any(isinstance(x, float) for x in v):
+            return [float(x) for x in v]
+        return v
+    return [Parameter(k, value=typed(v)).to_parameter_msg() for k, v in params.items()]
 
 
 def reason_counts(reason: str) -> tuple[int, int, int]:

@@ -3,9 +3,20 @@
 import numpy as np
 import pytest
 
-from cellworld_ros.core import next_offsets
+from cellworld_ros.core import element_table_from_dict, next_offsets
 from naive_ca import Reference, next_offsets as reference_offsets
-from conftest import make_sim, random_grid
+from conftest import ELEMENTS, make_sim, random_grid
+
+
+@pytest.fixture(scope="module")
+def self_table():
+    """The default table plus self-reactions (``a + a``), whose products differ, so that which
+    cell becomes which shows: the moving cell becomes the first product."""
+    import yaml
+    document = yaml.safe_load(ELEMENTS.read_text())
+    document["reactions"] += [{"reactants": ["steam", "steam"], "products": ["water", "stone"]},
+                              {"reactants": ["sand", "sand"], "products": ["stone", "lava"]}]
+    return element_table_from_dict(document, source="self-reaction table")
 
 
 @pytest.mark.parametrize("shape, fill, seed", [
@@ -16,11 +27,30 @@ from conftest import make_sim, random_grid
     ((8, 8, 8), 0.95, 5),  # crowded: displacement and reactions everywhere
 ])
 def test_kernel_equals_reference_every_step(table, shape, fill, seed):
+    assert_equals_reference_every_step(table, shape, fill, seed)
+
+
+@pytest.mark.parametrize("shape, fill, seed", [((6, 6, 6), 0.5, 21), ((5, 7, 9), 0.8, 22)])
+def test_self_reactions_equal_reference(self_table, shape, fill, seed):
+    assert_equals_reference_every_step(self_table, shape, fill, seed)
+
+
+def test_self_reaction_turns_the_moving_cell_into_the_first_product(self_table):
+    # sand falls onto sand (sand + sand -> stone + lava): the falling cell becomes stone
+    grid = np.zeros((2, 2, 2), np.uint8)
+    grid[0, 0] = self_table.id_of("sand")
+    sim = make_sim(grid, self_table, seed=3)
+    sim.step()
+    assert sim.world.grid[0, 0, 1] == self_table.id_of("stone")
+    assert sim.world.grid[0, 0, 0] == self_table.id_of("lava")
+
+
+def assert_equals_reference_every_step(table, shape, fill, seed, steps=60):
     reference = Reference(table)
     sim = make_sim(random_grid(shape, table, fill, seed), table, seed=seed)
     grid = sim.world.grid.copy()
     offsets, fired_total = (0, 0, 0), np.zeros(len(table.reactions), np.int64)
-    for step in range(60):
+    for step in range(steps):
         assert sim.world.offsets == offsets
         grid, fired = reference.step(grid, seed, step, offsets)
         fired_total += fired
@@ -54,3 +84,23 @@ def test_partition_schedule():
         offsets = new
     # x and y each keep their offset with probability 1/8
     assert np.all(np.abs(flips / steps - 7 / 8) < 0.02)
+
+
+def test_storm_equals_reference_every_step_on_every_path(table):
+    # matter in the upper part of the box, as in the benchmark's storm: most blocks are empty or
+    # plain falls (the kernel's randomness-free paths), the rest take turns
+    grid = random_grid((24, 9, 16), table, 0.3, 31)
+    grid[:, :, :6] = 0
+    grid[9:] = 0  # a third of the box stays empty: its tiles settle
+    reference = Reference(table)
+    for skip in (True, False):
+        sim = make_sim(grid, table, seed=31, skip_settled=skip)
+        expected = sim.world.grid.copy()
+        for step in range(40):
+            expected, _ = reference.step(expected, 31, step, sim.world.offsets)
+            sim.step()
+            assert np.array_equal(sim.world.grid, expected), f"differs at step {step}"
+        paths = sim.block_paths()
+        assert min(paths[p] for p in ("nothing", "fall", "general")) > 100, \
+            f"every path is taken: {paths}"
+        assert (paths["settled"] > 0) == skip, f"blocks are skipped only with skipping: {paths}"
