@@ -438,14 +438,17 @@ class CellworldNode(Node):
         watched = any(self.outputs.subscribers(output_key(name, key))
                       for key, _, _, _ in camera_messages.IMAGES)
         with self.served.lock:
-            if not self.cameras.due(name, self.served.version, watched):
-                return
-            w = self.served.state
-            scene = VoxelScene(w.grid.copy(), w.origin, w.voxel_size, self.served.table.colors,
-                               self.served.version)
-            stamp = self._stamp()
-        self._in_background(view, self.cameras.frame_job(name, scene, stamp, self.config.frame_id,
-                                                         self.outputs.publish), force=False)
+            version = self.served.version
+        if not self.cameras.due(name, version, watched):
+            return
+        colors, period = self.served.table.colors, self.config.step_period_s
+
+        def scene():  # on the view thread: the shared copy of the world, taken now
+            w = self._view_copy.take(self.served)
+            return (VoxelScene(w.grid, w.origin, w.voxel_size, colors, self._view_copy.version),
+                    messages.sim_time(w.step, period))
+        self._in_background(view, self.cameras.frame_job(
+            name, version, scene, self.config.frame_id, self.outputs.publish), force=False)
 
     def _publish_camera_pose(self, name: str) -> None:
         self.outputs.publish(output_key(name, "pose"), self.cameras.pose_message(

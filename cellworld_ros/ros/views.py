@@ -56,6 +56,7 @@ class WorldCopy:
     def __init__(self) -> None:
         self._grid: np.ndarray | None = None
         self._lock = threading.Lock()
+        self.version = -1  # the served world's version at the last take
 
     def take(self, served) -> World:
         """The served world now; valid until the next ``take`` (view jobs run one at a time)."""
@@ -64,6 +65,7 @@ class WorldCopy:
             if self._grid is None or self._grid.shape != state.grid.shape:
                 self._grid = np.empty_like(state.grid)
             np.copyto(self._grid, state.grid)
+            self.version = served.version
             return World(self._grid, state.voxel_size, state.origin, state.seed, state.step,
                          state.offsets, state.ledger.copy())
 

@@ -61,7 +61,11 @@ class NodeProcess:
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=env or os.environ.copy(), cwd=cwd)
-        self._wait_ready(ready_timeout)
+        try:
+            self._wait_ready(ready_timeout)
+        except RuntimeError:
+            self.stop()  # a node that never became ready must not linger in the domain
+            raise
 
     def _wait_ready(self, timeout: float) -> None:
         deadline = time.time() + timeout

@@ -69,13 +69,14 @@ def camera_picture(args) -> int:
     with Client("cellworld_picture") as client:
         infos = client.collect("/cellworld/world_info", String)
         images = client.collect(topic, Image)  # subscribing is what makes the camera render
-        period = yaml.safe_load(client.wait_for(infos, timeout=args.timeout).data)["step_period_s"]
         try:
+            period = yaml.safe_load(client.wait_for(infos, timeout=args.timeout).data)[
+                "step_period_s"]
             msg = client.wait_for(images, timeout=args.timeout, where=lambda m: _seconds(
                 m.header.stamp) >= args.after_steps * period - 1e-6)
         except TimeoutError:
-            print(f"cellworld_picture: no image on {topic} in {args.timeout} s (is there a "
-                  f"camera {args.camera!r}?)", file=sys.stderr)
+            print(f"cellworld_picture: no image on {topic} in {args.timeout} s (is the node "
+                  f"running, with a camera {args.camera!r}?)", file=sys.stderr)
             return 1
         time.sleep(0.1)
     if args.depth:

@@ -333,7 +333,7 @@ def test_cellworld_picture_saves_what_a_camera_sees(tmp_path):
             data = out.read_bytes()
             assert data[:8] == b"\x89PNG\r\n\x1a\n"
             assert struct.unpack(">II", data[16:24]) == (64, 48)
-        missing = subprocess.run([str(picture), "--camera", "nosuch", "--timeout", "2",
+        missing = subprocess.run([str(picture), "--camera", "nosuch", "--timeout", "5",
                                   str(tmp_path / "x.png")], capture_output=True, text=True,
                                  timeout=60)
         assert missing.returncode == 1 and "nosuch" in missing.stderr

@@ -108,16 +108,20 @@ class CameraRig:
         for state in self.states.values():
             state.shown = None
 
-    def frame_job(self, name: str, scene: VoxelScene, stamp, frame_id: str,
+    def frame_job(self, name: str, version: int,
+                  scene: Callable[[], tuple[VoxelScene, object]], frame_id: str,
                   publish: Publish) -> Callable[[], None]:
-        """The view thread's job for one frame of ``scene`` (a copy of the world), as the
-        camera is now; from now on that frame counts as made."""
+        """The view thread's job for one frame of camera ``name`` as it is now: ``scene()``
+        gives the world to show (a copy taken then, of ``version`` or later) and its stamp.
+        From now on ``version`` counts as shown (a later world is shown again: a frame too
+        many, never one too few)."""
         state = self.states[name]
-        state.rendering(scene.version)
+        state.rendering(version)
         settings, pose = state.settings, state.pose
 
         def job() -> None:
-            frame = self._renderers.get(settings.renderer).render(scene, settings.camera(pose))
+            world, stamp = scene()
+            frame = self._renderers.get(settings.renderer).render(world, settings.camera(pose))
             for key, msg in messages.frame_messages(name, frame, settings.intrinsics, pose,
                                                     frame_id, stamp).items():
                 publish(output_key(name, key), msg)
