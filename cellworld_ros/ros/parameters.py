@@ -260,7 +260,7 @@ def camera_parameter_names(node: Node, names: list[str]) -> set[str]:
     for name in names:
         out |= {camera_parameter(name, field) for field in CAMERA_FIELDS}
         for topic in CAMERA_QOS_TOPICS:
-            for policy in ("history", "depth", "reliability", "durability"):
+            for policy in ("history", "depth", "reliability"):  # with_default_policies()
                 out.add(f"qos_overrides.{prefix}/camera/{name}/{topic}.publisher.{policy}")
     return out
 
