@@ -63,8 +63,8 @@ class NodeProcess:
                                      env=env or os.environ.copy(), cwd=cwd)
         try:
             self._wait_ready(ready_timeout)
-        except RuntimeError:
-            self.stop()  # a node that never became ready must not linger in the domain
+        except BaseException:
+            self.stop()  # a node that never got ready must not outlive its test
             raise
 
     def _wait_ready(self, timeout: float) -> None:
