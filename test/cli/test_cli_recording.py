@@ -332,3 +332,20 @@ def test_a_run_from_load_world_takes_its_snapshot_from_the_worlds_dir(node, clie
     result = cellworld("replay", str(bag), "--worlds-dir", str(node.worlds))
     assert result.returncode == 1
     assert "snapshot 'snap_a'" in result.stderr and "is not the one loaded" in result.stderr
+
+
+def test_a_wrong_diagnostics_hash_is_caught_at_its_step(recorded_run, tmp_path):
+    changed = []
+
+    def corrupt_the_third(message):
+        values = {kv.key: kv for kv in message.status[0].values}
+        changed.append(int(values["step"].value))
+        if len(changed) == 3:
+            values["state_hash"].value = "0" * 32
+        return message
+
+    bad = tmp_path / "bad_diagnostics"
+    rewrite(recorded_run, bad, "/diagnostics", corrupt_the_third)
+    result = cellworld("replay", str(bad))
+    assert result.returncode == 1, result.stdout
+    assert f"state differs at step {changed[2]}: /diagnostics recorded {'0' * 32}" in result.stderr
