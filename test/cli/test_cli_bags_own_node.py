@@ -70,3 +70,28 @@ def test_play_republishes_the_recording(tmp_path):
     got = [bytes(m) for m in clocks]
     positions = [recorded["/clock"].index(m) for m in got]
     assert positions == sorted(positions) and len(got) > len(recorded["/clock"]) // 2
+
+
+def test_a_namespaced_node_is_reached_with_node(tmp_path):
+    from cellworld_ros.tools.harness import NODE, NodeProcess
+
+    from conftest import SMALL
+    command = [str(NODE), "--ros-args", "-r", "__ns:=/lab"]
+    with NodeProcess({**SMALL, "worlds_dir": str(tmp_path / "worlds")}, command=command):
+        info = cellworld("info", "--node", "/lab/cellworld")
+        assert info.returncode == 0, info.stderr
+        assert "node        /lab/cellworld" in info.stdout
+        spawned = cellworld("spawn", "sand", "--box", "0", "0", "0", "0.3", "0.3", "0.3",
+                            "--node", "lab/cellworld")
+        assert spawned.returncode == 0, spawned.stderr
+        missing = cellworld("info", "--timeout", "2")  # /cellworld is not there
+        assert missing.returncode == 1 and "no node /cellworld in reach" in missing.stderr
+        bag = tmp_path / "lab"
+        recording = Recording(bag, "--quiet", "--node", "/lab/cellworld")
+        code, _, err = recording.stop()
+    assert code == 0, err
+    found = rosbags_messages(bag)
+    assert {"/lab/cellworld/edits", "/lab/cellworld/world_info", "/clock"} <= set(found)
+    meta = (bag / "metadata.yaml").read_text()
+    assert "depth: 1000" in meta  # the contract's depth, under the node's own name
+    assert len(found["/lab/cellworld/edits"]) == 1
