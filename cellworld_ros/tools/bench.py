@@ -1,6 +1,6 @@
 """The benchmark command: ``./dev bench`` (console script ``cellworld_bench``).
 
-Times the core library on the fixed scenes of performance.md with 1 and 2 threads, the node's
+Times the core library on the fixed scenes of docs/performance.md with 1 and 2 threads, the node's
 own figures (cloud, start-up, live step rate, memory, service round trips), writes
 ``bench/results.json`` and the table in README.md. Progress goes to stderr; a full run takes a
 few minutes on the 2-core machine.
@@ -25,10 +25,13 @@ import numpy as np
 
 from ..core import Simulation, World, build_world, load_element_table, load_scene, set_threads
 from ..core.jit import jit_parallel
+from ..ros.paths import config_dir, share_dir
 from . import bench_scenes
 
-ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "bench" / "results.json"
+ROOT = share_dir()  # the checkout, or share/cellworld_ros of an install
+IN_CHECKOUT = (ROOT / "setup.py").is_file()
+#: A checkout keeps its figures in the repository (and README's table); an install, here.
+RESULTS = ROOT / "bench" / "results.json" if IN_CHECKOUT else Path("cellworld_bench.json")
 README = ROOT / "README.md"
 TABLE_START, TABLE_END = "<!-- bench:start -->", "<!-- bench:end -->"
 RUNS = 3
@@ -82,8 +85,10 @@ def memory_floor_ms(grid: np.ndarray) -> float:
     return 1e3 * statistics.median(times)
 
 
-def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
-    """Median seconds per step over RUNS fresh worlds (``warm`` steps first)."""
+def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> tuple[float, dict]:
+    """Median seconds per step over RUNS fresh worlds (``warm`` steps first), and the share of
+    the timed steps' blocks that took each path of the kernel (settled, nothing, fall,
+    general; the same in every run)."""
     results = []
     for _ in range(RUNS):
         sim = make()
@@ -91,13 +96,16 @@ def time_steps(make, steps: int = 64, warm: int = 8, each=None) -> float:
             if each:
                 each(sim)
             sim.step()
+        sim.block_paths(reset=True)
         start = time.perf_counter()
         for _ in range(steps):
             if each:
                 each(sim)
             sim.step()
         results.append((time.perf_counter() - start) / steps)
-    return statistics.median(results)
+    paths = sim.block_paths()
+    total = max(sum(paths.values()), 1)
+    return statistics.median(results), {p: round(n / total, 4) for p, n in paths.items()}
 
 
 def step_rows(sizes, table) -> list[dict]:
@@ -107,21 +115,22 @@ def step_rows(sizes, table) -> list[dict]:
         for threads in (1, 2):
             set_threads(threads)
             progress(f"storm {size}^3, {threads} thread(s)")
-            s = time_steps(lambda: bench_scenes.storm(size, table))
+            s, paths = time_steps(lambda: bench_scenes.storm(size, table))
             cells = size ** 3
             rows.append(record("step", size, "storm", threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
                                cell_updates_per_s=round(cells / s),
                                cell_updates_per_s_per_core=round(cells / s / threads),
                                memory_floor_ms=round(floor, 3),
-                               ratio_to_memory_floor=round(1e3 * s / floor, 1)))
+                               ratio_to_memory_floor=round(1e3 * s / floor, 1),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
 
 def settled_rows(size, table) -> list[dict]:
     progress(f"building the rest scene at {size}^3 (settling the island's stone and sand)")
-    island = ROOT / "config" / "scenes" / "island.yaml"
+    island = config_dir() / "scenes" / "island.yaml"
     settled = bench_scenes.rest(size, table, island, progress)
     rows = []
     variants = {
@@ -139,10 +148,11 @@ def settled_rows(size, table) -> list[dict]:
                 prepare(sim)
                 return sim
             # warm-up: the settled-tile cache learns each of the 8 partitions (a steady state)
-            s = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
+            s, paths = time_steps(make, warm=SETTLED_WARMUP, each=bench_scenes.sand_stream)
             rows.append(record("step", size, scene, threads, steps_per_s=round(1 / s, 1),
                                ms=round(1e3 * s, 3),
-                               cell_updates_per_s_per_core=round(size ** 3 / s / threads)))
+                               cell_updates_per_s_per_core=round(size ** 3 / s / threads),
+                               block_paths=paths))
     set_threads(2)
     return rows
 
@@ -151,8 +161,8 @@ def startup_rows() -> list[dict]:
     """Start-up to the first step of the island (core library), cold and warm JIT cache."""
     code = ("import time; t0 = time.perf_counter(); "
             "from cellworld_ros.core import *; "
-            f"t = load_element_table({str(ROOT / 'config/elements.yaml')!r}); "
-            f"s = Simulation(build_world(load_scene({str(ROOT / 'config/scenes/island.yaml')!r}), t), t); "
+            f"t = load_element_table({str(config_dir() / 'elements.yaml')!r}); "
+            f"s = Simulation(build_world(load_scene({str(config_dir() / 'scenes' / 'island.yaml')!r}), t), t); "
             "s.step(1); print(time.perf_counter() - t0)")
     rows = []
     with tempfile.TemporaryDirectory() as cache:
@@ -169,7 +179,121 @@ def startup_rows() -> list[dict]:
     return rows
 
 
+# -- load and soak --------------------------------------------------------------------------
+
+_EDITOR = """
+import random, sys, time
+from cellworld_ros.tools.harness import Client
+seconds, seed = float(sys.argv[1]), int(sys.argv[2])
+rng = random.Random(seed)
+calls = refused = unanswered = 0
+with Client(f"soak_client_{seed}") as client:
+    client.edit("/cellworld/remove", cells=[0, 0, 0])  # discovery before the clock starts
+    print("ready", flush=True)
+    sys.stdin.readline()
+    deadline = time.time() + seconds
+    while time.time() < deadline:
+        x, y = rng.uniform(0.5, 11.5), rng.uniform(0.5, 11.5)
+        box = [x, y, 3.0, x + 0.6, y + 0.6, 3.6]
+        try:
+            if rng.random() < 0.5:
+                reply = client.edit("/cellworld/spawn", box=box, element=rng.choice(["sand", "water"]))
+            else:
+                reply = client.edit("/cellworld/remove", box=box)
+            calls += 1
+            refused += not reply.successful
+        except TimeoutError:
+            unanswered += 1
+print(calls, refused, unanswered, flush=True)
+"""
+
+
+def _rss_mb(pid: int) -> float:
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(next(l for l in status.splitlines() if l.startswith("VmRSS")).split()[1]) / 1024
+
+
+def soak_rows(quick: bool) -> list[dict]:
+    """Four clients editing flat out while the node steps; the node flat out for minutes with a
+    cloud subscriber (memory growth)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import PointCloud2
+
+    from .harness import Client, NodeProcess
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    seconds = 10.0 if quick else 60.0
+    rows = []
+    rate_hz = 200.0
+    progress(f"soak: four clients calling spawn and remove flat out for {seconds:.0f} s, "
+             f"node stepping the island at {rate_hz:.0f} Hz")
+    with Client("cellworld_bench_soak") as client, \
+            NodeProcess({"scene": "island", "step_rate_hz": rate_hz}) as node:
+        diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+
+        def values(after: int) -> dict:
+            msg = client.wait_for(diag, count=after, timeout=30)[-1]
+            return {kv.key: kv.value for kv in msg.status[0].values}
+        time.sleep(3)
+        before_rate = float(values(len(diag) + 2)["step_rate_hz"])
+        before_mb = _rss_mb(node.proc.pid)
+        editors = [subprocess.Popen([sys.executable, "-c", _EDITOR, str(seconds), str(i)],
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                   for i in range(4)]
+        for editor in editors:
+            assert editor.stdout.readline().strip() == "ready"
+        for editor in editors:
+            editor.stdin.write("go\n")
+            editor.stdin.flush()
+        time.sleep(seconds / 2)
+        during_rate = float(values(len(diag) + 2)["step_rate_hz"])
+        totals = [0, 0, 0]
+        for editor in editors:
+            out, _ = editor.communicate(timeout=seconds + 60)
+            totals = [a + int(b) for a, b in zip(totals, out.split()[-3:])]
+        time.sleep(3)
+        after = values(len(diag) + 2)
+        after_mb = _rss_mb(node.proc.pid)
+    rows.append(record("soak", 128, "island_4_editors", 2, steps_per_s=during_rate,
+                       idle_steps_per_s=before_rate,
+                       step_rate_ratio=round(during_rate / before_rate, 3), calls=totals[0],
+                       refusals=totals[1], unanswered=totals[2],
+                       ledger_balanced=after["ledger_balanced"] == "True",
+                       mb_before=round(before_mb, 1), mb_after=round(after_mb, 1),
+                       seconds=seconds, what=f"four clients calling spawn/remove flat out, "
+                                             f"node stepping at {rate_hz:.0f} Hz"))
+
+    minutes = 1.5 if quick else 10.0
+    progress(f"soak: node stepping flat out for {minutes} min with a cloud subscriber")
+    with Client("cellworld_bench_soak_cloud") as client, \
+            NodeProcess({"scene": "island", "step_rate_hz": 5000.0}) as node:
+        clouds = client.collect("/cellworld/points", PointCloud2, qos=QoSProfile(depth=1),
+                                raw=True)
+        start = time.time()
+        samples = []
+        while time.time() - start < minutes * 60:
+            time.sleep(5)
+            samples.append((time.time() - start, _rss_mb(node.proc.pid)))
+            clouds.clear()  # keep the subscriber's own memory flat
+    at_one = next(mb for t, mb in samples if t >= 60)
+    final = samples[-1][1]
+    rows.append(record("soak", 128, "island_cloud_subscriber", 2, minutes=minutes,
+                       mb_at_1_min=round(at_one, 1), mb=round(final, 1),
+                       growth_percent=round(100 * (final / at_one - 1), 2),
+                       what="resident memory of the node stepping flat out with a cloud "
+                            "subscriber, growth after the first minute"))
+    return rows
+
+
 # -- the node -------------------------------------------------------------------------------
+
+def resident_kb(pid: int) -> dict[str, int]:
+    """VmRSS (now) and VmHWM (peak) of a process, in kB."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    return {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
+            if line.startswith(("VmRSS", "VmHWM"))}
+
 
 def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
@@ -205,8 +329,8 @@ def node_rows(quick: bool) -> list[dict]:
 
         # live step rate against the library, with and without a 100 Hz client
         progress("live node step rate, with and without a 100 Hz service client")
-        table = load_element_table(ROOT / "config" / "elements.yaml")
-        island = load_scene(ROOT / "config" / "scenes" / "island.yaml")
+        table = load_element_table(config_dir() / "elements.yaml")
+        island = load_scene(config_dir() / "scenes" / "island.yaml")
         lib = Simulation(build_world(island, table), table)
         lib.step(20)
         start = time.perf_counter()
@@ -241,25 +365,29 @@ def node_rows(quick: bool) -> list[dict]:
                                what=f"step rate while a client calls a service at 100 Hz, "
                                     f"node stepping {label}"))
 
-        # spawn round trips, paused and stepping
-        for scene, params in (("paused", {"start_paused": True}),
-                              ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
-            progress(f"spawn of a 1000-cell box, round trip, {scene}")
-            with NodeProcess({"scene": "island", **params}):
-                diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
-                times = []
-                for i in range(60 if quick else 200):
-                    element = "sand" if i % 2 else "water"
-                    start = time.perf_counter()
-                    reply = client.edit("/cellworld/spawn", box=[5.0, 5.0, 5.0, 5.95, 5.95, 5.95],
-                                        element=element, mode="replace")
-                    times.append(time.perf_counter() - start)
-                    assert reply.successful, reply.reason
-                msg = client.wait_for(diag, where=lambda d: True, timeout=10)
-                ms_step = float({kv.key: kv.value for kv in msg.status[0].values}["ms_per_step"])
-            rows.append(record("service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
-                               ms_per_step=ms_step if scene == "stepping" else None,
-                               what="spawn of a 1000-cell box, round trip from another process"))
+        # spawn round trips, paused and stepping, on each executor the node offers
+        for executor in ("single_threaded", "events"):
+            for scene, params in (("paused", {"start_paused": True}),
+                                  ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
+                progress(f"spawn of a 1000-cell box, round trip, {scene}, {executor} executor")
+                with NodeProcess({"scene": "island", "executor": executor, **params}):
+                    diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
+                    times = []
+                    for i in range(60 if quick else 200):
+                        element = "sand" if i % 2 else "water"
+                        start = time.perf_counter()
+                        reply = client.edit("/cellworld/spawn",
+                                            box=[5.0, 5.0, 5.0, 5.95, 5.95, 5.95],
+                                            element=element, mode="replace")
+                        times.append(time.perf_counter() - start)
+                        assert reply.successful, reply.reason
+                    msg = client.wait_for(diag, where=lambda d: True, timeout=10)
+                    values = {kv.key: kv.value for kv in msg.status[0].values}
+                rows.append(record(
+                    "service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
+                    ms_per_step=float(values["ms_per_step"]) if scene == "stepping" else None,
+                    executor=executor,
+                    what="spawn of a 1000-cell box, round trip from another process"))
 
         # memory of a 256^3 island, whole node, full cloud to a subscriber
         progress("resident memory of a 256^3 island node with its full cloud")
@@ -269,9 +397,7 @@ def node_rows(quick: bool) -> list[dict]:
                           "points_rate_hz": 2.0}) as node:
             client.wait_for(clouds, timeout=120)
             time.sleep(4)
-            status = Path(f"/proc/{node.proc.pid}/status").read_text()
-            rss = {line.split(":")[0]: int(line.split()[1]) for line in status.splitlines()
-                   if line.startswith(("VmRSS", "VmHWM"))}
+            rss = resident_kb(node.proc.pid)
         rows.append(record("memory", 256, "island", 2, mb=round(rss["VmHWM"] / 1024, 1),
                            rss_now_mb=round(rss["VmRSS"] / 1024, 1),
                            what="peak resident memory of the whole node, full cloud published"))
@@ -300,11 +426,10 @@ def cloud_row() -> dict:
 
     from ..ros import messages
     from ..ros.node import LATCHED
-    from ..ros.paths import config_dir
     progress("PointCloud2 of 1M voxels, built and published")
     os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                           str(config_dir() / "fastdds_large_messages.xml"))
-    table = load_element_table(ROOT / "config" / "elements.yaml")
+    table = load_element_table(config_dir() / "elements.yaml")
     world = World.fresh(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table.size)
     sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
@@ -338,32 +463,154 @@ def _record_rows(quick: bool) -> list[dict]:
     return record_rows(quick, record)
 
 
+# -- cameras --------------------------------------------------------------------------------
+
+CAMERA_FRAMES = 20
+
+
+def _framing_camera(world):
+    from ..render.camera import Camera, Intrinsics, Pose, framing
+    k = Intrinsics(640, 480, 60.0)
+    low = np.asarray(world.origin, np.float64)
+    position, target = framing(low, low + np.array(world.shape) * world.voxel_size, k)
+    return Camera(k, Pose.looking_at(position, target))
+
+
+def camera_rows(size: int, table) -> list[dict]:
+    """Each renderer alone, 640 x 480, rgb + depth + labels, 2 threads, on the settled island:
+    ``rest`` (the same world every frame) and ``changing`` (a step between frames, not timed)."""
+    from ..render.renderers import RENDERERS, VoxelScene, make_renderer
+    island = config_dir() / "scenes" / "island.yaml"
+    progress(f"building the rest scene at {size}^3 for the cameras")
+    settled = bench_scenes.rest(size, table, island, progress)
+    camera = _framing_camera(settled.world)
+    set_threads(2)
+    rows = []
+    for renderer in RENDERERS:
+        for scene in ("rest", "changing"):
+            progress(f"camera {renderer}, {scene} {size}^3, 640x480")
+            sim = Simulation(settled.world.copy(), table)
+            r = make_renderer(renderer)
+            times, cpu, version = [], [], 0
+
+            def frame(version: int):
+                w = sim.world
+                start, start_cpu = time.perf_counter(), time.process_time()
+                out = r.render(VoxelScene(w.grid, w.origin, w.voxel_size, table.colors, version),
+                               camera)
+                times.append(time.perf_counter() - start)
+                cpu.append(time.process_time() - start_cpu)
+                return out
+            frame(version)  # warm: the JIT, the coarse grid or the mesh
+            times.clear()
+            cpu.clear()
+            for _ in range(CAMERA_FRAMES):
+                if scene == "changing":
+                    bench_scenes.sand_stream(sim)
+                    sim.step()
+                    version += 1
+                out = frame(version)
+            ms = 1e3 * statistics.median(times)
+            rows.append(record("camera", size, scene, 2, renderer=renderer,
+                               frames_per_s=round(1e3 / ms, 1), ms=round(ms, 2),
+                               # CPU seconds of all threads a frame: on a shared machine the
+                               # wall time suffers from other load, this much less
+                               cpu_ms=round(1e3 * statistics.median(cpu), 2),
+                               hit_fraction=round(float((out.labels != 0).mean()), 3),
+                               what="renderer alone, 640x480 rgb+depth+labels, shading and "
+                                    "shadows included" + (", a step between frames (not timed)"
+                                                          if scene == "changing" else "")))
+    return rows
+
+
+def camera_node_rows() -> list[dict]:
+    """The live node's camera rate (20 Hz camera, stepping the island at 20 Hz) and a 256^3
+    node's resident memory with one camera rendering to a subscriber."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Image
+
+    from .harness import Client, NodeProcess
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rows = []
+    with Client("cellworld_bench_camera") as client:
+        progress("live node camera rate: camera at 20 Hz, stepping the island at 20 Hz")
+        with NodeProcess({"scene": "island", "step_rate_hz": 20.0, "cameras.main.rate_hz": 20.0}):
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            diagnostics = client.collect("/diagnostics", DiagnosticArray, qos=10)
+            client.wait_for(images, count=5, timeout=60)
+            start, first = time.perf_counter(), len(images)
+            time.sleep(10.0)
+            frames = (len(images) - first) / (time.perf_counter() - start)
+            msg = diagnostics[-1]
+            step_rate = float({kv.key: kv.value for kv in msg.status[0].values}["step_rate_hz"])
+            client.stop_collecting(images)
+        rows.append(record("camera", 128, "island_node", 2, renderer="traversal",
+                           frames_per_s=round(frames, 1), steps_per_s=round(step_rate, 1),
+                           what="live node: 640x480 camera at rate_hz 20 while stepping the "
+                                "island at 20 Hz, frames received in another process"))
+        progress("resident memory of a 256^3 island node with one camera")
+        with NodeProcess({"scene": "island", "world_size": [256, 256, 256]}) as node:
+            images = client.collect("/cellworld/camera/main/image_raw", Image)
+            client.wait_for(images, count=5, timeout=180)
+            time.sleep(3)
+            rss = resident_kb(node.proc.pid)
+        rows.append(record("memory", 256, "island_camera", 2, mb=round(rss["VmHWM"] / 1024, 1),
+                           rss_now_mb=round(rss["VmRSS"] / 1024, 1),
+                           what="peak resident memory of the whole node, one 640x480 camera "
+                                "rendering to a subscriber while stepping"))
+    return rows
+
+
+def _live_view_rows(quick: bool) -> list[dict]:
+    from .bench_live_view import live_view_rows  # imports rclpy: only for this group
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return live_view_rows(record, progress, quick)
+
+
 # -- output ---------------------------------------------------------------------------------
+
+#: The targets of docs/performance.md, by (bench, size, scene, threads).
+TARGETS = {
+    ("step", 128, "storm", 2): ">= 600 steps/s", ("step", 256, "storm", 2): ">= 100 steps/s",
+    ("step", 256, "rest", 2): ">= 1000 steps/s", ("step", 512, "local_storm", 2): ">= 200 steps/s",
+    ("camera", 128, "rest", 2): ">= 60 frames/s", ("camera", 128, "changing", 2): ">= 30 frames/s",
+    ("cloud", 128, "full", 2): "<= 15 ms", ("startup", 128, "warm", 2): "<= 3000 ms",
+    ("startup", 128, "cold", 2): "<= 30000 ms", ("memory", 256, "island", 2): "<= 700 MB",
+    ("memory", 256, "island_camera", 2): "<= 800 MB", ("memory", 512, "island", 2): "<= 1500 MB",
+    ("service", 128, "paused", 2): "<= 2 ms", ("service", 128, "stepping", 2): "<= step + 2 ms",
+    ("service", 128, "island_100hz_load", 2): "<= 5 % slower",
+    ("soak", 128, "island_4_editors", 2): "ratio >= 0.9, memory within 5 %",
+    ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
+}
+#: Figure keys, in the order a row's main figure is picked; units as the table writes them.
+FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB",
+           "dropped": "dropped"}
+_NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
+
 
 def table_markdown(rows: list[dict]) -> str:
     m = rows[0]["machine"] if rows else machine()
     lines = [f"Measured by `./dev bench` on {m['cores']} cores ({m['cpu']}), "
-             f"{rows[0]['date'] if rows else ''}; target from `performance.md` in brackets.", "",
+             f"{rows[0]['date'] if rows else ''}; target from "
+             f"[docs/performance.md](docs/performance.md) in brackets.", "",
              "| bench | size | scene | threads | figure | more |", "|---|---|---|---|---|---|"]
-    targets = {("step", 128, "storm", 2): ">= 300 steps/s", ("step", 256, "storm", 2): ">= 40 steps/s",
-               ("step", 256, "rest", 2): ">= 1000 steps/s", ("cloud", 128, "full", 2): "<= 15 ms",
-               ("startup", 128, "warm", 2): "<= 3000 ms", ("startup", 128, "cold", 2): "<= 30000 ms",
-               ("memory", 256, "island", 2): "<= 700 MB", ("service", 128, "paused", 2): "<= 2 ms",
-               ("service", 128, "stepping", 2): "<= step + 2 ms",
-               ("service", 128, "island_100hz_load", 2): "<= 5 % slower"}
     for r in rows:
-        for unit in ("steps_per_s", "ms", "mb", "dropped"):
-            if r.get(unit) is not None:
-                figure = f"{r[unit]} {unit.replace('_per_', '/').replace('steps', 'steps')}"
-                break
+        key = next((k for k in FIGURES if r.get(k) is not None), None)
+        figure = f"{r[key]} {FIGURES[key]}" if key else ""
         extra = []
-        for key in ("cell_updates_per_s_per_core", "ratio_to_memory_floor", "library_steps_per_s",
-                    "slowdown_percent", "voxels", "delivered", "ms_per_step", "points_hz",
-                    "mb_per_s", "cpu_share", "clock_steps_missing", "what"):
-            if r.get(key) is not None:
-                value = f"{r[key] / 1e6:.0f} M" if key == "cell_updates_per_s_per_core" else r[key]
-                extra.append(f"{key}: {value}")
-        target = targets.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        for name, value in r.items():
+            if name in _NOT_EXTRA or name == key or value is None:
+                continue
+            if name.startswith("cell_updates"):
+                value = f"{value / 1e6:.0f} M"
+            elif isinstance(value, dict):  # block_paths: the share of blocks on each path
+                value = ", ".join(f"{p} {100 * share:.0f} %" for p, share in value.items())
+            extra.append(f"{name}: {value}")
+        target = TARGETS.get((r["bench"], r["size"], r["scene"], r["threads"]))
+        if r["bench"] == "camera" and r.get("renderer", "traversal") != "traversal":
+            target = None  # the camera targets are the default renderer's
         figure += f" [{target}]" if target else ""
         lines.append(f"| {r['bench']} | {r['size']} | {r['scene']} | {r['threads']} | {figure} | "
                      f"{'; '.join(extra)} |")
@@ -371,7 +618,7 @@ def table_markdown(rows: list[dict]) -> str:
 
 
 def write_readme_table(rows: list[dict]) -> None:
-    text = README.read_text()
+    text = README.read_text() if README.is_file() else ""
     if TABLE_START not in text:
         return
     head, rest = text.split(TABLE_START, 1)
@@ -383,7 +630,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "record"],
+    parser.add_argument("--only", choices=["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"],
                         action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
@@ -391,17 +638,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "startup", "node", "record"]
+    order = ["step", "settled", "startup", "node", "soak", "camera", "record", "live_view"]
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0
     groups = args.only or order
-    table = load_element_table(ROOT / "config" / "elements.yaml")
+    table = load_element_table(config_dir() / "elements.yaml")
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
                "startup": startup_rows, "node": lambda: node_rows(args.quick),
-               "record": lambda: _record_rows(args.quick)}
+               "soak": lambda: soak_rows(args.quick),
+               "record": lambda: _record_rows(args.quick),
+               # the node rows first: after Open3D ran in this process, this process's
+               # subscriptions received no images from the node (seen once, not understood)
+               "camera": lambda: ([] if args.quick else camera_node_rows())
+               + camera_rows(64 if args.quick else 128, table),
+               "live_view": lambda: _live_view_rows(args.quick)}
     for group in order:
         if group in groups:
             rows += [{**row, "group": group} for row in runners[group]()]

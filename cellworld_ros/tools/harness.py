@@ -7,6 +7,7 @@ The client spins a persistent executor in a background thread (``call_async`` pl
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -22,26 +23,44 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-ROOT = Path(__file__).resolve().parents[2]  # the checkout (tests and benchmarks run there)
-NODE = Path(sys.executable).parent / "cellworld_node"
+from ..ros.paths import share_dir
+
+ROOT = share_dir()  # the checkout (or share/cellworld_ros of an install): config/ is there
+
+
+def _node_command() -> list[str]:
+    """The node as a user starts it: the console script beside this Python (a venv, a prefix
+    install), else the one on PATH, else the module of the cellworld_ros imported here."""
+    beside = Path(sys.executable).parent / "cellworld_node"
+    if beside.is_file():
+        return [str(beside)]
+    on_path = shutil.which("cellworld_node")
+    return [on_path] if on_path else [sys.executable, "-m", "cellworld_ros.ros.node"]
+
+
+NODE_COMMAND = _node_command()
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class NodeProcess:
-    """``cellworld_node`` with the given parameters, in its own process."""
+    """``cellworld_node`` with the given parameters, in its own process.
+
+    The live view is off (``live_view_port: 0``) unless ``params`` ask for a port (see
+    :func:`free_port`): tests and benchmarks run nodes in parallel."""
 
     def __init__(self, params: dict | None = None, params_file: Path | None = None,
-                 ready_timeout: float = 120.0, command: list[str] | None = None, env=None):
-        args = list(command or [str(NODE)]) + ["--ros-args"]
+                 ready_timeout: float = 120.0, command: list[str] | None = None, env=None,
+                 cwd: Path | None = None):
+        args = list(command or NODE_COMMAND) + ["--ros-args"]
         if params_file:
             args += ["--params-file", str(params_file)]
-        for key, value in (params or {}).items():
+        for key, value in {"live_view_port": 0, **(params or {})}.items():
             args += ["-p", f"{key}:={ros_literal(value)}"]
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cellworld-node-{os.getpid()}-{time.time_ns()}.log"
         self._log = open(self.log_path, "w+")  # noqa: SIM115
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=env or os.environ.copy())
+                                     env=env or os.environ.copy(), cwd=cwd)
         self._wait_ready(ready_timeout)
 
     def _wait_ready(self, timeout: float) -> None:
@@ -77,6 +96,14 @@ class NodeProcess:
         self.stop()
 
 
+def free_port() -> int:
+    """A TCP port free on this machine now (for a node's live view)."""
+    import socket
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
 def _brief(msg) -> str:
     """A short description of a message, for timeout errors."""
     for field in ("node", "data", "header"):
@@ -109,6 +136,7 @@ class Client:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._clients: dict = {}
+        self._subscriptions: dict = {}
 
     def _spin(self):
         while not self._stop and self.context.ok():
@@ -135,8 +163,14 @@ class Client:
     def collect(self, topic: str, msg_type, qos=LATCHED, raw: bool = False) -> list:
         """Subscribe now; the returned list fills as messages arrive."""
         received: list = []
-        self.node.create_subscription(msg_type, topic, received.append, qos, raw=raw)
+        subscription = self.node.create_subscription(msg_type, topic, received.append, qos,
+                                                     raw=raw)
+        self._subscriptions[id(received)] = subscription
         return received
+
+    def stop_collecting(self, received: list) -> None:
+        """Unsubscribe what ``collect`` returned ``received`` for."""
+        self.node.destroy_subscription(self._subscriptions.pop(id(received)))
 
     def wait_for(self, received: list, count: int = 1, timeout: float = 20.0,
                  where=lambda m: True):
