@@ -1,6 +1,7 @@
 """``record -o BAG [TOPIC ...]``: the node's topics into a standard rosbag2 bag.
 
-By default every topic the node publishes (``/clock`` and ``/diagnostics`` among them). Messages
+By default every topic the node publishes (``/clock`` and ``/diagnostics`` among them, and any
+topic it starts publishing while the recorder runs, as rosbag2 discovers topics). Messages
 are taken serialized (rclpy ``raw=True``) and written as they are; each is stamped with its
 publisher's send time, so topics keep the order the node published them in. The bag is finished
 cleanly on Ctrl-C and on SIGTERM; a bad topic or an unwritable path fails before anything is
@@ -23,6 +24,10 @@ from .node_client import NodeClient, node_options, where_looked
 STANDARD_TOPICS = ("/parameter_events", "/rosout")
 PROGRESS_PERIOD_S = 0.5
 PIPED_PERIOD_S = 5.0
+#: The node's topic list must stand still this long before recording starts.
+SETTLE_S = 0.5
+#: How often the node's topics are listed again while recording (a topic may start later).
+DISCOVERY_PERIOD_S = 1.0
 
 
 def register(commands) -> None:
@@ -68,21 +73,20 @@ def _node_topics(node: NodeClient) -> list[str]:
 
 
 def plan_topics(node: NodeClient, wanted: list[str]) -> list[Plan]:
-    """The topics with their publishers' types and QoS, waiting up to the timeout for them."""
-    from . import qos
+    """The topics with their publishers' types and QoS, waiting up to the timeout for them
+    (for the node's own topics, until its list has stopped growing for SETTLE_S)."""
     deadline = time.monotonic() + node.timeout
+    seen, settled_at = None, 0.0
     while True:
-        names = [_resolve(node, t) for t in wanted] if wanted else None
-        if names is None:
-            try:
-                names = _node_topics(node)
-            except Exception:  # noqa: BLE001 - the node is not discovered yet
-                names = []
+        names = [_resolve(node, t) for t in wanted] if wanted else _node_topics_or_none(node) or []
         infos = {name: node.ros.get_publishers_info_by_topic(name) for name in names}
         missing = [name for name, found in infos.items() if not found]
         if names and not missing:
-            break
-        if time.monotonic() > deadline:
+            if wanted or names == seen and time.monotonic() - settled_at >= SETTLE_S:
+                break
+            if names != seen:
+                seen, settled_at = names, time.monotonic()
+        elif time.monotonic() > deadline:
             if not names:
                 raise node.unreachable("its topic list")
             published = _node_topics_or_none(node)
@@ -92,15 +96,18 @@ def plan_topics(node: NodeClient, wanted: list[str]) -> list[Plan]:
                            f"(looked in {where_looked()}); check the name (the node publishes "
                            f"{', '.join(published) or 'nothing'})")
         time.sleep(0.1)
-    plans = []
-    for name, publishers in infos.items():
-        types = sorted({p.topic_type for p in publishers})
-        if len(types) != 1:
-            raise CliError(f"topic {name} is published with several types: {', '.join(types)}")
-        depth = qos.documented_depth(name, node.node_name) or qos.UNDOCUMENTED_DEPTH
-        plans.append(Plan(name, types[0], qos.from_offers([p.qos_profile for p in publishers],
-                                                          depth), len(publishers)))
-    return plans
+    return [plan_of(node, name, publishers) for name, publishers in infos.items()]
+
+
+def plan_of(node: NodeClient, name: str, publishers) -> Plan:
+    """How to record ``name``, from its publishers' endpoint infos."""
+    from . import qos
+    types = sorted({p.topic_type for p in publishers})
+    if len(types) != 1:
+        raise CliError(f"topic {name} is published with several types: {', '.join(types)}")
+    depth = qos.documented_depth(name, node.node_name) or qos.UNDOCUMENTED_DEPTH
+    return Plan(name, types[0], qos.from_offers([p.qos_profile for p in publishers], depth),
+                len(publishers))
 
 
 def _node_topics_or_none(node: NodeClient) -> list[str] | None:
@@ -114,15 +121,36 @@ def _node_topics_or_none(node: NodeClient) -> list[str] | None:
 class Recorder:
     """Raw subscriptions of the planned topics, each message written to the bag at once."""
 
-    def __init__(self, node: NodeClient, bag, plans: list[Plan], stop: threading.Event) -> None:
+    def __init__(self, node: NodeClient, bag, stop: threading.Event) -> None:
+        self.node = node
         self.bag = bag
         self.lock = threading.Lock()
         self.stop = stop
         self.error: Exception | None = None
         self.started = time.monotonic()
-        for plan in plans:
-            node.ros.create_subscription(message_class(plan.msgtype), plan.topic,
-                                         self._writer_of(plan.topic), plan.qos.profile(), raw=True)
+        self.topics: set[str] = set()
+
+    def add(self, plan: Plan) -> None:
+        """Record one more topic (also while recording: a topic the node starts later)."""
+        from . import bagio
+        offered = bagio.qos_profile(plan.qos.reliable, plan.qos.transient_local, plan.qos.depth)
+        with self.lock:
+            self.bag.add_topic(plan.topic, plan.msgtype, [offered] * plan.offered)
+            self.topics.add(plan.topic)
+        self.node.ros.create_subscription(message_class(plan.msgtype), plan.topic,
+                                          self._writer_of(plan.topic), plan.qos.profile(),
+                                          raw=True)
+
+    def discover(self) -> list[str]:
+        """Start recording the node's topics that appeared since; their names."""
+        names = [n for n in _node_topics_or_none(self.node) or [] if n not in self.topics]
+        added = []
+        for name in names:
+            publishers = self.node.ros.get_publishers_info_by_topic(name)
+            if publishers:
+                self.add(plan_of(self.node, name, publishers))
+                added.append(name)
+        return added
 
     def _writer_of(self, topic: str):
         def write(data: bytes, info: dict) -> None:
@@ -163,11 +191,9 @@ def _run(args) -> int:
             plans = plan_topics(node, args.topics)
             bag = bagio.BagWriter(args.output, args.storage, args.compression)
             try:
+                recorder = Recorder(node, bag, stop)
                 for plan in plans:
-                    bag.add_topic(plan.topic, plan.msgtype, [bagio.qos_profile(
-                        plan.qos.reliable, plan.qos.transient_local, plan.qos.depth)]
-                        * plan.offered)
-                recorder = Recorder(node, bag, plans, stop)
+                    recorder.add(plan)
             except BaseException:
                 bag.abort()
                 raise
@@ -177,9 +203,10 @@ def _run(args) -> int:
                 _wait(stop, recorder, args)
             except KeyboardInterrupt:
                 pass
-            node.client.stop_spinning()
-            with recorder.lock:
-                bag.close()
+            finally:  # whatever ends the recording, the bag is finished
+                node.client.stop_spinning()
+                with recorder.lock:
+                    bag.close()
             line = recorder.progress()
             if recorder.error is not None:
                 raise CliError(f"writing {args.output} failed: {recorder.error!r} (the bag is "
@@ -195,9 +222,13 @@ def _wait(stop: threading.Event, recorder: Recorder, args) -> None:
     on stderr, redrawn in place on a terminal, one line every PIPED_PERIOD_S when piped."""
     end = time.monotonic() + args.duration if args.duration > 0 else None
     tty = sys.stderr.isatty()
-    shown = time.monotonic()
+    shown = discovered = time.monotonic()
     while not stop.is_set() and (end is None or time.monotonic() < end):
         stop.wait(PROGRESS_PERIOD_S)
+        if not args.topics and time.monotonic() - discovered >= DISCOVERY_PERIOD_S:
+            discovered = time.monotonic()
+            for name in recorder.discover():
+                sys.stderr.write(("\r\x1b[K" if tty else "") + f"recording new topic {name}\n")
         if args.quiet:
             continue
         if tty:

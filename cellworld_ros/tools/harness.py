@@ -72,6 +72,8 @@ class NodeProcess:
                 msg = f"node exited with {self.proc.returncode}:\n{self.output()}"
                 raise RuntimeError(msg)
             time.sleep(0.05)
+        self.proc.kill()  # a node that never got ready must not outlive the test
+        self.proc.wait()
         msg = f"node not ready after {timeout} s:\n{self.output()}"
         raise RuntimeError(msg)
 

@@ -18,9 +18,9 @@ from rosbags.typesys import Stores, get_typestore
 from cellworld_ros.tools.harness import NodeProcess
 
 CELLWORLD = Path(sys.executable).parent / "cellworld"
-#: A small paused world: 16^3 cells of 0.1 m, nothing in it.
+#: A small paused world: 16^3 cells of 0.1 m, nothing in it, no camera.
 SMALL = {"scene": "empty_box", "world_size": [16, 16, 16], "start_paused": True,
-         "points_rate_hz": 20.0}
+         "points_rate_hz": 20.0, "cameras": []}
 
 
 STORE = get_typestore(Stores.ROS2_JAZZY)

@@ -95,3 +95,21 @@ def test_a_namespaced_node_is_reached_with_node(tmp_path):
     meta = (bag / "metadata.yaml").read_text()
     assert "depth: 1000" in meta  # the contract's depth, under the node's own name
     assert len(found["/lab/cellworld/edits"]) == 1
+
+
+def test_a_topic_the_node_starts_later_is_recorded_too(tmp_path):
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with Client("late_starter") as publisher_node:
+        first = publisher_node.node.create_publisher(String, "/late_starter/first", latched)
+        first.publish(String(data="one"))
+        bag = tmp_path / "late"
+        recording = Recording(bag, "--quiet", "--node", "/late_starter")
+        second = publisher_node.node.create_publisher(String, "/late_starter/second", latched)
+        second.publish(String(data="two"))
+        time.sleep(3.0)  # the recorder lists the node's topics again every second
+        code, _, err = recording.stop()
+    assert code == 0, err
+    found = {topic: [STORE.deserialize_cdr(d, "std_msgs/msg/String").data for d in messages]
+             for topic, messages in rosbags_messages(bag).items()}
+    assert found == {"/late_starter/first": ["one"], "/late_starter/second": ["two"]}
