@@ -13,7 +13,7 @@ from std_msgs.msg import String
 from cellworld_ros.ros.node import EDITS_QOS
 from cellworld_ros.tools.harness import Client
 
-from conftest import STORE, Recording, cellworld, rosbags_messages, start_node
+from cli_helpers import STORE, Recording, cellworld, rosbags_messages, start_node
 
 DEEP_LATCHED = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -75,7 +75,7 @@ def test_play_republishes_the_recording(tmp_path):
 def test_a_namespaced_node_is_reached_with_node(tmp_path):
     from cellworld_ros.tools.harness import NODE, NodeProcess
 
-    from conftest import SMALL
+    from cli_helpers import SMALL
     command = [str(NODE), "--ros-args", "-r", "__ns:=/lab"]
     with NodeProcess({**SMALL, "worlds_dir": str(tmp_path / "worlds")}, command=command):
         info = cellworld("info", "--node", "/lab/cellworld")

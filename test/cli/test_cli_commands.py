@@ -13,7 +13,7 @@ import pytest
 
 from cellworld_ros.tools.harness import reason_counts, reason_value
 
-from conftest import CELLWORLD, cellworld
+from cli_helpers import CELLWORLD, cellworld
 
 NODE_COMMANDS = ["info", "watch", "spawn", "remove", "clear", "reset", "pause", "resume", "step",
                  "save", "load", "worlds", "param", "picture"]

@@ -9,7 +9,7 @@ import pytest
 from cellworld_ros.core import World, load_element_table, save_snapshot
 from cellworld_ros.tools.harness import Client, reason_counts
 
-from conftest import cellworld, start_node
+from cli_helpers import cellworld, start_node
 
 NEIGHBOURS = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
 

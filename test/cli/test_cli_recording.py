@@ -22,7 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from cellworld_ros.tools.harness import Client
 
-from conftest import STORE, Recording, cellworld, mcap_messages, rosbags_messages, start_node
+from cli_helpers import STORE, Recording, cellworld, mcap_messages, rosbags_messages, start_node
 
 NODE_TOPICS = {"/cellworld/world_info", "/cellworld/points", "/cellworld/markers",
                "/cellworld/edits", "/clock", "/diagnostics"}
