@@ -30,13 +30,22 @@ def register(commands) -> None:
 
 
 def _values(node: NodeClient, names: list[str]) -> list:
+    """The parameters' values. rclpy answers nothing at all when one of the names is not
+    declared or has no value, so the names are then asked one by one (``None``: no value)."""
     from rcl_interfaces.srv import GetParameters
     from rclpy.parameter import parameter_value_to_python
     response = node.call("get_parameters", GetParameters, GetParameters.Request(names=names))
-    if len(response.values) != len(names):
-        missing = names[0] if len(names) == 1 else ", ".join(names)
-        raise CliError(f"node {node.node_name} has no parameter {missing}")
-    return [parameter_value_to_python(v) for v in response.values]
+    if len(response.values) == len(names):
+        return [parameter_value_to_python(v) for v in response.values]
+    if len(names) == 1:
+        raise CliError(f"node {node.node_name} has no parameter {names[0]} (or it has no value)")
+    values = []
+    for name in names:
+        try:
+            values.append(_values(node, [name])[0])
+        except CliError:
+            values.append(None)
+    return values
 
 
 def _list(args) -> int:
@@ -45,7 +54,7 @@ def _list(args) -> int:
         names = sorted(node.call("list_parameters", ListParameters).result.names)
         values = _values(node, names) if names else []
     for name, value in zip(names, values):
-        print(f"{name}: {_show(value)}")
+        print(f"{name}: {'(not set)' if value is None else _show(value)}")
     return 0
 
 

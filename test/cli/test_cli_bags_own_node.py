@@ -73,10 +73,10 @@ def test_play_republishes_the_recording(tmp_path):
 
 
 def test_a_namespaced_node_is_reached_with_node(tmp_path):
-    from cellworld_ros.tools.harness import NODE, NodeProcess
+    from cellworld_ros.tools.harness import NODE_COMMAND, NodeProcess
 
     from cli_helpers import SMALL
-    command = [str(NODE), "--ros-args", "-r", "__ns:=/lab"]
+    command = [*NODE_COMMAND, "--ros-args", "-r", "__ns:=/lab"]
     with NodeProcess({**SMALL, "worlds_dir": str(tmp_path / "worlds")}, command=command):
         info = cellworld("info", "--node", "/lab/cellworld")
         assert info.returncode == 0, info.stderr

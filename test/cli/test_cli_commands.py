@@ -158,6 +158,7 @@ def test_param_list_get_set(node):
     refused("param", "set", "points_mode", "sideways", reason="points_mode must be")
     refused("param", "set", "step_rate_hz", "-3", reason="step_rate_hz")
     refused("param", "get", "no_such_parameter", reason="has no parameter no_such_parameter")
+    assert "cameras: (not set)" in listing  # given as [] on the command line: no value
 
 
 def test_watch_piped_prints_one_line_per_update_until_interrupted(node):
