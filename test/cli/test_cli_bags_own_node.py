@@ -69,7 +69,7 @@ def test_play_republishes_the_recording(tmp_path):
     # one out of order or one that was not recorded
     got = [bytes(m) for m in clocks]
     positions = [recorded["/clock"].index(m) for m in got]
-    assert positions == sorted(positions) and len(got) > len(recorded["/clock"]) // 2
+    assert positions == sorted(positions) and got[-1] == recorded["/clock"][-1]
 
 
 def test_a_namespaced_node_is_reached_with_node(tmp_path):
