@@ -13,7 +13,7 @@ from std_msgs.msg import String
 from cellworld_ros.ros.node import EDITS_QOS
 from cellworld_ros.tools.harness import Client
 
-from conftest import STORE, Recording, cellworld, rosbags_messages, start_node
+from cli_helpers import STORE, Recording, cellworld, rosbags_messages, start_node
 
 DEEP_LATCHED = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -69,4 +69,47 @@ def test_play_republishes_the_recording(tmp_path):
     # one out of order or one that was not recorded
     got = [bytes(m) for m in clocks]
     positions = [recorded["/clock"].index(m) for m in got]
-    assert positions == sorted(positions) and len(got) > len(recorded["/clock"]) // 2
+    assert positions == sorted(positions) and got[-1] == recorded["/clock"][-1]
+
+
+def test_a_namespaced_node_is_reached_with_node(tmp_path):
+    from cellworld_ros.tools.harness import NODE_COMMAND, NodeProcess
+
+    from cli_helpers import SMALL
+    command = [*NODE_COMMAND, "--ros-args", "-r", "__ns:=/lab"]
+    with NodeProcess({**SMALL, "worlds_dir": str(tmp_path / "worlds")}, command=command):
+        info = cellworld("info", "--node", "/lab/cellworld")
+        assert info.returncode == 0, info.stderr
+        assert "node        /lab/cellworld" in info.stdout
+        spawned = cellworld("spawn", "sand", "--box", "0", "0", "0", "0.3", "0.3", "0.3",
+                            "--node", "lab/cellworld")
+        assert spawned.returncode == 0, spawned.stderr
+        missing = cellworld("info", "--timeout", "2")  # /cellworld is not there
+        assert missing.returncode == 1 and "no node /cellworld in reach" in missing.stderr
+        bag = tmp_path / "lab"
+        recording = Recording(bag, "--quiet", "--node", "/lab/cellworld")
+        code, _, err = recording.stop()
+    assert code == 0, err
+    found = rosbags_messages(bag)
+    assert {"/lab/cellworld/edits", "/lab/cellworld/world_info", "/clock"} <= set(found)
+    meta = (bag / "metadata.yaml").read_text()
+    assert "depth: 1000" in meta  # the contract's depth, under the node's own name
+    assert len(found["/lab/cellworld/edits"]) == 1
+
+
+def test_a_topic_the_node_starts_later_is_recorded_too(tmp_path):
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    with Client("late_starter") as publisher_node:
+        first = publisher_node.node.create_publisher(String, "/late_starter/first", latched)
+        first.publish(String(data="one"))
+        bag = tmp_path / "late"
+        recording = Recording(bag, "--quiet", "--node", "/late_starter")
+        second = publisher_node.node.create_publisher(String, "/late_starter/second", latched)
+        second.publish(String(data="two"))
+        time.sleep(3.0)  # the recorder lists the node's topics again every second
+        code, _, err = recording.stop()
+    assert code == 0, err
+    found = {topic: [STORE.deserialize_cdr(d, "std_msgs/msg/String").data for d in messages]
+             for topic, messages in rosbags_messages(bag).items()}
+    assert found == {"/late_starter/first": ["one"], "/late_starter/second": ["two"]}
