@@ -14,7 +14,7 @@ from std_msgs.msg import String
 from cellworld_ros.tools.harness import ROOT, NodeProcess
 
 VENV_BIN = Path(sys.executable).parent
-SCRIPTS = ("cellworld_node", "cellworld_bench", "cellworld_picture")
+SCRIPTS = ("cellworld_node", "cellworld", "cellworld_bench", "cellworld_picture")
 SMALL = {"scene": "sand_stream", "start_paused": True}
 
 
