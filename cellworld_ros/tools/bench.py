@@ -209,9 +209,11 @@ print(calls, refused, unanswered, flush=True)
 """
 
 
-def _rss_mb(pid: int) -> float:
+def _rss_mb(pid: int, kind: str = "VmRSS") -> float:
+    """Resident megabytes of ``pid``: ``VmRSS`` in all, or one part (``RssAnon``: the process's
+    own memory; ``RssShmem``: shared memory it has touched, such as Fast DDS's segment)."""
     status = Path(f"/proc/{pid}/status").read_text()
-    return int(next(l for l in status.splitlines() if l.startswith("VmRSS")).split()[1]) / 1024
+    return int(next(l for l in status.splitlines() if l.startswith(kind)).split()[1]) / 1024
 
 
 def soak_rows(quick: bool) -> list[dict]:
@@ -243,6 +245,7 @@ def soak_rows(quick: bool) -> list[dict]:
         time.sleep(3)
         before_rate = float(values(len(diag) + 2)["step_rate_hz"])
         before_mb = _rss_mb(node.proc.pid)
+        before_anon = _rss_mb(node.proc.pid, "RssAnon")
         editors = [subprocess.Popen([sys.executable, "-c", _EDITOR, str(seconds), str(i)],
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
                    for i in range(4)]
@@ -260,16 +263,20 @@ def soak_rows(quick: bool) -> list[dict]:
         time.sleep(3)
         after = values(len(diag) + 2)
         after_mb = _rss_mb(node.proc.pid)
+        after_anon = _rss_mb(node.proc.pid, "RssAnon")
+        shmem_mb = _rss_mb(node.proc.pid, "RssShmem")
     rows.append(record("soak", 128, "island_4_editors", 2, steps_per_s=during_rate,
                        idle_steps_per_s=before_rate,
                        step_rate_ratio=round(during_rate / before_rate, 3), calls=totals[0],
                        refusals=totals[1], unanswered=totals[2],
                        ledger_balanced=after["ledger_balanced"] == "True",
                        mb_before=round(before_mb, 1), mb_after=round(after_mb, 1),
+                       anon_mb_before=round(before_anon, 1), anon_mb_after=round(after_anon, 1),
+                       shmem_mb_after=round(shmem_mb, 1),
                        seconds=seconds, what=f"four clients calling spawn/remove flat out, "
                                              f"node stepping at {rate_hz:.0f} Hz"))
 
-    minutes = 1.5 if quick else 10.0
+    minutes = 1.5 if quick else float(os.environ.get("CELLWORLD_SOAK_MINUTES", 10.0))
     progress(f"soak: node stepping flat out for {minutes} min with a cloud subscriber")
     with Client("cellworld_bench_soak_cloud") as client, \
             NodeProcess({"scene": "island", "step_rate_hz": 5000.0}) as node:
