@@ -40,7 +40,7 @@ def seen(live, js):
     """What the Foxglove client saw and got back, running the whole scenario once."""
     plan = {"box": BOX, "sand": SAND, "expect_sand": 125, "click": CLICK,
             "click_json": CLICK_JSON, "frame": "world", "camera": "main"}
-    return js.run("scenario.js", f"ws://127.0.0.1:{live.port}", json.dumps(plan))
+    return js.run("scenario.js", f"ws://127.0.0.1:{live.port}", json.dumps(plan), timeout=400)
 
 
 def test_channels_are_the_node_topics_as_foxglove_bridge_names_them(seen):

@@ -26,8 +26,9 @@ async function main() {
   // (the paused, empty world has no edits yet: ~/edits is checked after the spawn)
   const topics = ["/cellworld/points", "/cellworld/world_info", "/diagnostics", "/cellworld/voxel_grid",
     "/cellworld/markers", "/cellworld/camera_frames", `/cellworld/camera/${plan.camera}/image_raw`];
+  // generous: on a fresh clone the first camera image waits for the ray caster's cold JIT
   await client.waitFor(() => topics.every((t) => client.messages(t).length > 0),
-    () => `a message on each of ${topics.filter((t) => client.messages(t).length === 0)}`);
+    () => `a message on each of ${topics.filter((t) => client.messages(t).length === 0)}`, 240000);
   await client.waitFor(() => client.times.length > 0, "server time");
   const first = client.messages("/cellworld/points")[0];
   out.cloud_before = { ...cloudSummary(first.message), logTime: first.logTime.toString() };
