@@ -1,7 +1,7 @@
 """Take a picture of the running node's world: ``cellworld_picture out.png``.
 
 Without ``--camera``: subscribes to ``/cellworld/world_info`` and ``/cellworld/points``
-(latched), draws the cloud as isometric voxels and writes a PNG. With ``--camera NAME``: saves
+(latched; ``--node`` names another node), draws the cloud as isometric voxels and writes a PNG. With ``--camera NAME``: saves
 what that camera of the node sees (``~/camera/NAME/image_raw``; ``--depth``: its depth image,
 colour-mapped, near bright, far dark, nothing black).
 """
@@ -34,14 +34,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera", metavar="NAME", help="save what this camera of the node sees")
     parser.add_argument("--depth", action="store_true",
                         help="with --camera: its depth image, colour-mapped")
+    parser.add_argument("--node", default="/cellworld", metavar="NAME",
+                        help="the node's full name, for a renamed or namespaced node "
+                             "(default /cellworld)")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
+    args.node = "/" + args.node.strip().strip("/")
+    if args.node == "/":
+        parser.error("--node needs a node name, such as /cellworld")
     if args.depth and not args.camera:
         parser.error("--depth needs --camera NAME")
     if args.camera:
         return camera_picture(args)
     with Client("cellworld_picture") as client:
-        infos = client.collect("/cellworld/world_info", String)
-        clouds = client.collect("/cellworld/points", PointCloud2)
+        infos = client.collect(f"{args.node}/world_info", String)
+        clouds = client.collect(f"{args.node}/points", PointCloud2)
         info = yaml.safe_load(client.wait_for(infos, timeout=args.timeout).data)
         period = info["step_period_s"]
         cloud = client.wait_for(clouds, timeout=args.timeout, where=lambda c: (
@@ -65,9 +71,9 @@ def _seconds(stamp) -> float:
 
 def camera_picture(args) -> int:
     """Save a camera's latest colour (or depth) image; waiting for ``--after-steps``."""
-    topic = f"/cellworld/camera/{args.camera}/{'depth/' if args.depth else ''}image_raw"
+    topic = f"{args.node}/camera/{args.camera}/{'depth/' if args.depth else ''}image_raw"
     with Client("cellworld_picture") as client:
-        infos = client.collect("/cellworld/world_info", String)
+        infos = client.collect(f"{args.node}/world_info", String)
         images = client.collect(topic, Image)  # subscribing is what makes the camera render
         try:
             period = yaml.safe_load(client.wait_for(infos, timeout=args.timeout).data)[

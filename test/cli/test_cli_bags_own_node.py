@@ -84,6 +84,10 @@ def test_a_namespaced_node_is_reached_with_node(tmp_path):
         spawned = cellworld("spawn", "sand", "--box", "0", "0", "0", "0.3", "0.3", "0.3",
                             "--node", "lab/cellworld")
         assert spawned.returncode == 0, spawned.stderr
+        picture = cellworld("picture", str(tmp_path / "lab.png"), "--node", "/lab/cellworld",
+                            "--timeout", "30")
+        assert picture.returncode == 0, picture.stderr
+        assert (tmp_path / "lab.png").read_bytes()[:4] == b"\x89PNG"
         missing = cellworld("info", "--timeout", "2")  # /cellworld is not there
         assert missing.returncode == 1 and "no node /cellworld in reach" in missing.stderr
         bag = tmp_path / "lab"
