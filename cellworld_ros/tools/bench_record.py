@@ -111,7 +111,7 @@ def record_rows(quick: bool, record) -> list[dict]:
             print(f"[bench] recorder: 1M voxels, clouds at {rate} Hz", file=sys.stderr)
             bag = Path(folder) / f"million_{rate:g}"
             with NodeProcess({"scene": "empty_box", "world_size": [128, 128, 64],
-                              "max_edit_cells": 2_000_000, "points_rate_hz": rate,
+                              "max_edit_cells": 2_000_000, "points_rate_hz": rate, "points_mode": "all",
                               "markers_rate_hz": 0.0}):
                 from .harness import Client
                 with Client("bench_record_fill") as client:
