@@ -86,6 +86,3 @@ class MarkerCap:
             return "skip"
         self.over = True
         return "delete"
-
-    def reset(self) -> None:
-        self.over = False
