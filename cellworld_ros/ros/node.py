@@ -33,13 +33,15 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-from ..core import CellworldError, Simulation, set_threads, threading_layer
+from ..core import CellworldError, set_threads
 from ..render.renderers import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import live_view, messages, parameters, requests
 from .brush import Brush
 from .faults import STEPPING, Faults
+from .kernel_loader import KernelLoader
+from .middleware import use_node_profile
 from .outputs import Outputs
 from .cameras import messages as camera_messages
 from .cameras.rig import CameraRig, output_key
@@ -48,6 +50,7 @@ from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
 from .views import MarkerCap, ViewThread, WorldCopy
+from .waiting_requests import WaitingRequests
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -55,7 +58,6 @@ EDITS_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_PERIOD_S = 1.0
 STATUS_PERIOD_S = 5.0
-FASTDDS_PROFILE = "fastdds_large_messages.xml"
 
 
 def _hz_period(rate_hz: float) -> float | None:
@@ -80,8 +82,9 @@ class CellworldNode(Node):
         self.config = parameters.declare(self)
         set_threads(self.config.threads or os.cpu_count() or 1)
         self.served = ServedWorld(self.config)
-        self._check_threading_layer()
         self.paused = self.config.start_paused
+        self._waiting_requests = WaitingRequests(self)
+        self._yielded = False  # the last step tick let a waiting request go first
         self.faults = Faults(self.get_logger().error)
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
@@ -135,6 +138,9 @@ class CellworldNode(Node):
             f"scene {self.served.scene.name!r}: {list(w.shape)} cells of {w.voxel_size} m, "
             f"seed {w.seed}; stepping at {self.config.step_rate_hz} Hz"
             f"{' (paused)' if self.paused else ''}; data from {config_dir()}")
+        # last: the world is out before the kernel's compiler holds numba's lock
+        self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded)
+        self._kernel.start()
 
     # -- plumbing ----------------------------------------------------------------------------
     def _timer(self, part: str, fn):
@@ -167,13 +173,14 @@ class CellworldNode(Node):
         handle.__name__ = fn.__name__
         return handle
 
-    def _check_threading_layer(self) -> None:
-        """Step a tiny copy of the world once (this loads the JIT cache before the first real
-        step), then check that numba runs on the thread-safe OpenMP layer."""
-        probe = self.served.state.copy()
-        probe.grid = probe.grid[:4, :4, :4].copy()
-        Simulation(probe, self.served.table).step(1)
-        layer = threading_layer()
+    def _kernel_loaded(self, seconds: float, layer: str, error: Exception | None) -> None:
+        """On the loader's thread: the step kernel is in, and stepping starts (or it failed
+        to load: a stepping fault)."""
+        if error is not None:
+            self.paused = True
+            self.faults.report(STEPPING, error)
+            return
+        self.get_logger().info(f"step kernel loaded in {seconds:.1f} s; stepping")
         if layer != "omp":
             self.get_logger().warning(f"numba threading layer is {layer!r}, expected 'omp': "
                                       f"two parallel kernels at once may abort the process")
@@ -216,10 +223,22 @@ class CellworldNode(Node):
 
     # -- stepping and publishing -------------------------------------------------------------
     def _step_tick(self) -> None:
-        if self.paused:
+        if self.paused or not self._kernel.ready.is_set():
             return
-        self.served.step(1)
-        self._publish_clock()
+        if not self._yielded and self._waiting_requests.any():
+            self._yielded = True  # the request goes first (waiting_requests.py says why)
+            return
+        # At a rate the node keeps with room to spare, the step of a tick that yielded is
+        # taken now, so that the rate holds; flat out there is no rate to keep.
+        steps = 2 if self._yielded and self._keeps_rate() else 1
+        self._yielded = False
+        for _ in range(steps):
+            self.served.step(1)
+            self._publish_clock()
+
+    def _keeps_rate(self) -> bool:
+        period_ms = 1e3 / self.config.step_rate_hz if self.config.step_rate_hz > 0 else 0.0
+        return period_ms > 2 * self.served.rates()[1]
 
     def _publish_clock(self) -> None:
         self.outputs.publish("clock", messages.clock(self.served.state.step,
@@ -507,8 +526,9 @@ def main(args=None) -> int:
         print(_usage())
         return 0
     try:
-        # Large clouds need a bigger shared-memory segment than Fast DDS's default (512 KB).
-        os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / FASTDDS_PROFILE))
+        # Large clouds need a bigger shared-memory segment than Fast DDS's default (512 KB),
+        # and a publish that does not wait for them to reach every subscriber.
+        use_node_profile()
     except DataNotFoundError as exc:
         print(f"cellworld_node: cannot start: {exc}", file=sys.stderr)
         return 2

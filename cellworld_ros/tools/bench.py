@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import threading
 import time
 from pathlib import Path
 
@@ -185,27 +186,30 @@ def startup_rows() -> list[dict]:
 _EDITOR = """
 import random, sys, time
 from cellworld_ros.tools.harness import Client
-seconds, seed = float(sys.argv[1]), int(sys.argv[2])
+warm_up, seconds, seed = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 rng = random.Random(seed)
 calls = refused = unanswered = 0
 with Client(f"soak_client_{seed}") as client:
     client.edit("/cellworld/remove", cells=[0, 0, 0])  # discovery before the clock starts
     print("ready", flush=True)
-    sys.stdin.readline()
-    deadline = time.time() + seconds
-    while time.time() < deadline:
-        x, y = rng.uniform(0.5, 11.5), rng.uniform(0.5, 11.5)
-        box = [x, y, 3.0, x + 0.6, y + 0.6, 3.6]
-        try:
-            if rng.random() < 0.5:
-                reply = client.edit("/cellworld/spawn", box=box, element=rng.choice(["sand", "water"]))
-            else:
-                reply = client.edit("/cellworld/remove", box=box)
-            calls += 1
-            refused += not reply.successful
-        except TimeoutError:
-            unanswered += 1
-print(calls, refused, unanswered, flush=True)
+    for phase_seconds in (warm_up, seconds):  # each phase starts on a line from stdin
+        sys.stdin.readline()
+        deadline = time.time() + phase_seconds
+        while time.time() < deadline:
+            x, y = rng.uniform(0.5, 11.5), rng.uniform(0.5, 11.5)
+            box = [x, y, 3.0, x + 0.6, y + 0.6, 3.6]
+            try:
+                if rng.random() < 0.5:
+                    reply = client.edit("/cellworld/spawn", box=box,
+                                        element=rng.choice(["sand", "water"]))
+                else:
+                    reply = client.edit("/cellworld/remove", box=box)
+                calls += 1
+                refused += not reply.successful
+            except TimeoutError:
+                unanswered += 1
+        print(calls, refused, unanswered, flush=True)
+        calls = refused = unanswered = 0
 """
 
 
@@ -227,6 +231,7 @@ def soak_rows(quick: bool) -> list[dict]:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     seconds = 10.0 if quick else 60.0
+    warm_up = 5.0 if quick else 20.0
     rows = []
     rate_hz = 200.0
     progress(f"soak: four clients calling spawn and remove flat out for {seconds:.0f} s, "
@@ -238,28 +243,43 @@ def soak_rows(quick: bool) -> list[dict]:
         def values(after: int) -> dict:
             msg = client.wait_for(diag, count=after, timeout=30)[-1]
             return {kv.key: kv.value for kv in msg.status[0].values}
-        # one edit of each kind first: their code (and numba's cache of it) loads on first use,
-        # a one-time cost that is not growth
+        # one edit of each kind first: their code (and numba's cache of it) loads on first use
         client.edit("/cellworld/spawn", box=[1.0, 1.0, 3.0, 1.5, 1.5, 3.5], element="sand")
         client.edit("/cellworld/remove", box=[1.0, 1.0, 3.0, 1.5, 1.5, 3.5])
         time.sleep(3)
         before_rate = float(values(len(diag) + 2)["step_rate_hz"])
-        before_mb = _rss_mb(node.proc.pid)
-        before_anon = _rss_mb(node.proc.pid, "RssAnon")
-        editors = [subprocess.Popen([sys.executable, "-c", _EDITOR, str(seconds), str(i)],
-                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        start_mb = _rss_mb(node.proc.pid)
+        editors = [subprocess.Popen([sys.executable, "-c", _EDITOR, str(warm_up), str(seconds),
+                                     str(i)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                    text=True)
                    for i in range(4)]
         for editor in editors:
             assert editor.stdout.readline().strip() == "ready"
+
+        def phase() -> list[int]:
+            """Start the editors' next phase; its totals (calls, refusals, unanswered)."""
+            for editor in editors:
+                editor.stdin.write("go\n")
+                editor.stdin.flush()
+            counts = [[int(n) for n in editor.stdout.readline().split()] for editor in editors]
+            return [sum(c[i] for c in counts) for i in range(3)]
+        # The warm-up fills what has a fixed size but is empty at start: the depth-1000
+        # history of ~/edits (Fast DDS keeps a payload slot per sample, ~25 MB in all) and the
+        # allocator's pools. Growth after it is what a leak would show.
+        warm_up_totals = phase()
+        time.sleep(3)
+        before_mb = _rss_mb(node.proc.pid)
+        before_anon = _rss_mb(node.proc.pid, "RssAnon")
+        rate_during: list[float] = []
+        sampler = threading.Thread(target=lambda: (
+            time.sleep(seconds / 2),
+            rate_during.append(float(values(len(diag) + 2)["step_rate_hz"]))), daemon=True)
+        sampler.start()
+        totals = phase()
+        sampler.join(timeout=60)
+        during_rate = rate_during[0]
         for editor in editors:
-            editor.stdin.write("go\n")
-            editor.stdin.flush()
-        time.sleep(seconds / 2)
-        during_rate = float(values(len(diag) + 2)["step_rate_hz"])
-        totals = [0, 0, 0]
-        for editor in editors:
-            out, _ = editor.communicate(timeout=seconds + 60)
-            totals = [a + int(b) for a, b in zip(totals, out.split()[-3:])]
+            editor.communicate(timeout=60)
         time.sleep(3)
         after = values(len(diag) + 2)
         after_mb = _rss_mb(node.proc.pid)
@@ -270,11 +290,16 @@ def soak_rows(quick: bool) -> list[dict]:
                        step_rate_ratio=round(during_rate / before_rate, 3), calls=totals[0],
                        refusals=totals[1], unanswered=totals[2],
                        ledger_balanced=after["ledger_balanced"] == "True",
+                       mb_at_start=round(start_mb, 1), warm_up_s=warm_up,
+                       warm_up_calls=warm_up_totals[0],
                        mb_before=round(before_mb, 1), mb_after=round(after_mb, 1),
                        anon_mb_before=round(before_anon, 1), anon_mb_after=round(after_anon, 1),
                        shmem_mb_after=round(shmem_mb, 1),
-                       seconds=seconds, what=f"four clients calling spawn/remove flat out, "
-                                             f"node stepping at {rate_hz:.0f} Hz"))
+                       seconds=seconds, what=f"four clients calling spawn/remove flat out "
+                                             f"for {seconds:.0f} s after a {warm_up:.0f} s "
+                                             f"warm-up of the same, node stepping at "
+                                             f"{rate_hz:.0f} Hz; memory before and after the "
+                                             f"{seconds:.0f} s"))
 
     minutes = 1.5 if quick else float(os.environ.get("CELLWORLD_SOAK_MINUTES", 10.0))
     progress(f"soak: node stepping flat out for {minutes} min with a cloud subscriber")
@@ -424,7 +449,7 @@ from sensor_msgs.msg import PointCloud2
 from cellworld_ros.tools.harness import Client
 with Client("cloud_bench_sink") as sink:
     received = []
-    sink.node.create_subscription(PointCloud2, "/bench/points", lambda m: received.append(time.time()),
+    sink.node.create_subscription(PointCloud2, "/cellworld/points", lambda m: received.append(time.time()),
                                   QoSProfile(depth=1), raw=True)
     print("ready", flush=True)
     sys.stdin.readline()
@@ -441,8 +466,8 @@ def cloud_row() -> dict:
     from ..ros import messages
     from ..ros.node import LATCHED
     progress("PointCloud2 of 1M voxels, built and published")
-    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
-                          str(config_dir() / "fastdds_large_messages.xml"))
+    from ..ros.middleware import use_node_profile
+    use_node_profile()  # as the node publishes (its cloud's topic name picks its writer profile)
     table = load_element_table(config_dir() / "elements.yaml")
     world = World.fresh(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table.size)
     sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
@@ -450,8 +475,8 @@ def cloud_row() -> dict:
     assert sink.stdout.readline().strip() == "ready"
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("cloud_bench", context=context)
-    publisher = node.create_publisher(PointCloud2, "/bench/points", LATCHED)
+    node = rclpy.create_node("cloud_bench", context=context)  # in a domain of its own
+    publisher = node.create_publisher(PointCloud2, "/cellworld/points", LATCHED)
     deadline = time.time() + 10
     while publisher.get_subscription_count() == 0 and time.time() < deadline:
         time.sleep(0.05)

@@ -25,6 +25,7 @@ class FoxgloveClient {
     this.received = []; // {topic, logTime, receivedAt, size, message}
     this.statuses = [];
     this.times = [];
+    this.timeArrivals = []; // Date.now() of each server time, beside this.times
     this.waiters = [];
     this.nextId = 1;
     this.pendingCalls = new Map();
@@ -133,6 +134,7 @@ class FoxgloveClient {
       this.received.push(entry);
     } else if (op === 2) {
       this.times.push(data.readBigUInt64LE(1));
+      this.timeArrivals.push(Date.now());
     } else if (op === 3) {
       const callId = data.readUInt32LE(5);
       const encodingLength = data.readUInt32LE(9);
