@@ -18,7 +18,6 @@ import subprocess
 import sys
 import tempfile
 import threading
-import threading
 import time
 from pathlib import Path
 
