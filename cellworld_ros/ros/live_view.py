@@ -41,6 +41,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from ..core import World
 from ..render import voxel_grid
+from . import priority
 from .executor_bridge import ExecutorBridge, ExecutorClosed
 from .live_messages import from_json, ros2msg_schema, stamp_ns, type_name
 from .outputs import Outputs
@@ -163,12 +164,13 @@ class LiveView:
             return None
 
         def server(listener: _Listener):
-            return foxglove.start_server(
+            # the SDK's sending threads are a view of the world: nicer than stepping
+            return priority.lower_threads_started_by(lambda: foxglove.start_server(
                 name=node.get_fully_qualified_name(), host=host, port=port,
                 capabilities=[Capability.ClientPublish, Capability.Parameters,
                               Capability.Services, Capability.Time],
                 supported_encodings=["cdr", "json"], server_listener=listener,
-                context=listener.view.context, message_backlog_size=BACKLOG)
+                context=listener.view.context, message_backlog_size=BACKLOG))
         try:
             view = cls(node, server, **kwargs)
         except RuntimeError as exc:

@@ -8,7 +8,6 @@ whose job raises is stopped (see :mod:`faults`). :class:`MarkerCap` is the marke
 
 from __future__ import annotations
 
-import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -16,23 +15,8 @@ from concurrent.futures import Future, ThreadPoolExecutor
 import numpy as np
 
 from ..core import World
+from . import priority
 from .faults import Faults
-
-
-#: How much nicer than the node the view thread runs: where views and stepping want the same
-#: cores, stepping wins (its threads keep about nine tenths of them); views use what is left.
-VIEW_NICENESS = 10
-
-
-def _lower_priority() -> None:
-    """Lower the calling thread's priority (Linux: a thread id is a process id here), and so
-    that of the OpenMP threads it starts later, which inherit it."""
-    try:
-        thread = threading.get_native_id()
-        nice = os.getpriority(os.PRIO_PROCESS, thread)
-        os.setpriority(os.PRIO_PROCESS, thread, min(19, nice + VIEW_NICENESS))
-    except (AttributeError, OSError):  # not Linux: views run at the node's priority
-        pass
 
 
 class ViewThread:
@@ -40,7 +24,7 @@ class ViewThread:
         self._faults = faults
         self._alive = alive  # false while shutting down: a failed publish is no fault then
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cellworld_views",
-                                        initializer=_lower_priority)
+                                        initializer=priority.lower)
         self._jobs: dict[str, Future] = {}
 
     def may_run(self, view: str) -> bool:
