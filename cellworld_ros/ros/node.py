@@ -50,7 +50,6 @@ from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
 from .served_world import EditOutcome, ServedWorld
 from .views import MarkerCap, ViewThread, WorldCopy
-from .waiting_requests import WaitingRequests
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -83,8 +82,6 @@ class CellworldNode(Node):
         set_threads(self.config.threads or os.cpu_count() or 1)
         self.served = ServedWorld(self.config)
         self.paused = self.config.start_paused
-        self._waiting_requests = WaitingRequests(self)
-        self._yielded = False  # the last step tick let a waiting request go first
         self.faults = Faults(self.get_logger().error)
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
@@ -225,20 +222,8 @@ class CellworldNode(Node):
     def _step_tick(self) -> None:
         if self.paused or not self._kernel.ready.is_set():
             return
-        if not self._yielded and self._waiting_requests.any():
-            self._yielded = True  # the request goes first (waiting_requests.py says why)
-            return
-        # At a rate the node keeps with room to spare, the step of a tick that yielded is
-        # taken now, so that the rate holds; flat out there is no rate to keep.
-        steps = 2 if self._yielded and self._keeps_rate() else 1
-        self._yielded = False
-        for _ in range(steps):
-            self.served.step(1)
-            self._publish_clock()
-
-    def _keeps_rate(self) -> bool:
-        period_ms = 1e3 / self.config.step_rate_hz if self.config.step_rate_hz > 0 else 0.0
-        return period_ms > 2 * self.served.rates()[1]
+        self.served.step(1)
+        self._publish_clock()
 
     def _publish_clock(self) -> None:
         self.outputs.publish("clock", messages.clock(self.served.state.step,
