@@ -47,12 +47,18 @@ def sorted_rows(points: np.ndarray, colours: np.ndarray):
     return points[order], colours[order]
 
 
-@pytest.mark.parametrize("suffix", [".ply", ".pcd"])
-def test_point_cloud_loads_back_with_every_voxel_and_colour(snapshot, tmp_path, suffix):
+def export(snapshot, tmp_path, suffix: str):
+    """``cellworld export`` of the snapshot to ``world<suffix>``: (file, result, world, table)."""
     path, world, table = snapshot
     out = tmp_path / f"world{suffix}"
     result = cellworld("export", str(path), "-o", str(out))
     assert result.returncode == 0, result.stderr
+    return out, result, world, table
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".pcd"])
+def test_point_cloud_loads_back_with_every_voxel_and_colour(snapshot, tmp_path, suffix):
+    out, _, world, table = export(snapshot, tmp_path, suffix)
     cloud = o3d.io.read_point_cloud(str(out))
     centres, colours = expected_cloud(world, table)
     got_points, got_colours = sorted_rows(np.asarray(cloud.points), np.asarray(cloud.colors))
@@ -64,10 +70,7 @@ def test_point_cloud_loads_back_with_every_voxel_and_colour(snapshot, tmp_path, 
 
 @pytest.mark.parametrize("suffix", [".obj", ".gltf"])
 def test_mesh_has_two_triangles_per_exposed_face_in_element_colours(snapshot, tmp_path, suffix):
-    path, world, table = snapshot
-    out = tmp_path / f"world{suffix}"
-    result = cellworld("export", str(path), "-o", str(out))
-    assert result.returncode == 0, result.stderr
+    out, result, world, table = export(snapshot, tmp_path, suffix)
     mesh = o3d.io.read_triangle_mesh(str(out))
     faces = naive_exposed_faces(world.grid)
     assert len(mesh.triangles) == 2 * faces

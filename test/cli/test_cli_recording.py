@@ -233,6 +233,15 @@ def rewrite(source: Path, target: Path, topic: str, change) -> None:
             writer.write(connections[connection.id], stamp, data)
 
 
+def replay_rewritten(source: Path, target: Path, topic: str, change):
+    """``cellworld replay`` of a rewritten copy of the bag (see :func:`rewrite`), which must
+    fail; its result."""
+    rewrite(source, target, topic, change)
+    result = cellworld("replay", str(target))
+    assert result.returncode == 1, result.stdout
+    return result
+
+
 def _seq(event) -> int:
     return next(p.value.integer_value for p in event.changed_parameters if p.name == "seq")
 
@@ -258,10 +267,7 @@ def test_a_removed_edit_is_caught_at_its_step(recorded_run, tmp_path):
             return None
         return event
 
-    gap = tmp_path / "gap"
-    rewrite(recorded_run, gap, "/cellworld/edits", drop_one)
-    result = cellworld("replay", str(gap))
-    assert result.returncode == 1, result.stdout
+    result = replay_rewritten(recorded_run, tmp_path / "gap", "/cellworld/edits", drop_one)
     assert "run 2: scene sandbox" in result.stderr
     assert f"seq gap caught at step {step}: expected edit seq 3" in result.stderr
 
@@ -279,10 +285,8 @@ def test_a_removed_edit_is_caught_at_its_step(recorded_run, tmp_path):
                     p.value.integer_value -= 1
         return event
 
-    renumbered = tmp_path / "renumbered"
-    rewrite(recorded_run, renumbered, "/cellworld/edits", drop_and_renumber)
-    result = cellworld("replay", str(renumbered))
-    assert result.returncode == 1, result.stdout
+    result = replay_rewritten(recorded_run, tmp_path / "renumbered", "/cellworld/edits",
+                              drop_and_renumber)
     assert f"state differs at step {step}: after edit seq 3 (spawn)" in result.stderr
 
 
@@ -344,8 +348,6 @@ def test_a_wrong_diagnostics_hash_is_caught_at_its_step(recorded_run, tmp_path):
             values["state_hash"].value = "0" * 32
         return message
 
-    bad = tmp_path / "bad_diagnostics"
-    rewrite(recorded_run, bad, "/diagnostics", corrupt_the_third)
-    result = cellworld("replay", str(bad))
-    assert result.returncode == 1, result.stdout
+    result = replay_rewritten(recorded_run, tmp_path / "bad_diagnostics", "/diagnostics",
+                              corrupt_the_third)
     assert f"state differs at step {changed[2]}: /diagnostics recorded {'0' * 32}" in result.stderr
