@@ -626,6 +626,8 @@ TARGETS = {
     ("service", 128, "island_100hz_load", 2): "<= 5 % slower",
     ("soak", 128, "island_4_editors", 2): "ratio >= 0.9, memory within 5 %",
     ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
+    **{("live_view", 128, f"island_step_rate_{case}", 2): "<= 5 % slower"
+       for case in ("all", "layout", "all_client_niced")},
 }
 #: Figure keys, in the order a row's main figure is picked; units as the table writes them.
 FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb": "MB",

@@ -40,11 +40,13 @@ def _js_ready() -> str:
 class _Clients:
     """``count`` bench.js clients on ``topics``; ``finish()`` gives their figures."""
 
-    def __init__(self, port: int, topics, count: int) -> None:
+    def __init__(self, port: int, topics, count: int, niceness: int = 0) -> None:
         node = _js_ready()
-        self.procs = [subprocess.Popen([node, str(JS / "bench.js"), f"ws://127.0.0.1:{port}",
-                                        json.dumps(topics)], stdin=subprocess.PIPE,
-                                       stdout=subprocess.PIPE, text=True) for _ in range(count)]
+        nice = ["nice", "-n", str(niceness)] if niceness else []
+        self.procs = [subprocess.Popen([*nice, node, str(JS / "bench.js"),
+                                        f"ws://127.0.0.1:{port}", json.dumps(topics)],
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                      for _ in range(count)]
         for p in self.procs:
             assert json.loads(p.stdout.readline())["ready"]
         time.sleep(0.5)  # subscriptions settle (the latched frame arrives)
@@ -174,13 +176,21 @@ def latency_rows(record, progress) -> list[dict]:
 LAYOUT_TOPICS = ["/cellworld/points", "/cellworld/camera_frames", "/diagnostics"]
 
 
+#: The step-rate cases: (name, scene suffix, the client's topics, the client's niceness). A
+#: client on the node's own two cores takes CPU from it whatever the node does; the niced one
+#: stands for a viewer on another machine (it gets only what the node leaves).
+STEP_CASES = (("every channel", "all", "*", 0),
+              ("the layout's channels", "layout", None, 0),
+              ("every channel, client at niceness 10", "all_client_niced", "*", 10))
+
+
 def step_rows(record, progress, rounds: int = 4) -> list[dict]:
-    """Rounds of the step rate without a client, with one on every channel and with one on the
-    layout's channels, alternating (the machine is shared: one window says little); medians."""
+    """Rounds of the step rate without a client and with one in each of STEP_CASES,
+    alternating (the machine is shared: one window says little); medians."""
     from diagnostic_msgs.msg import DiagnosticArray
     progress("live view: node step rate with a client (every channel; the layout's) and without")
     port = free_port()
-    rates = {"none": [], "every channel": [], "the layout's channels": []}
+    rates = {"none": [], **{case: [] for case, _, _, _ in STEP_CASES}}
     with Client("cellworld_bench_live") as ros, NodeProcess(
             {"scene": "island", "step_rate_hz": 5000.0, "live_view_port": port}):
         diag = ros.collect("/diagnostics", DiagnosticArray, qos=10)
@@ -191,23 +201,23 @@ def step_rows(record, progress, rounds: int = 4) -> list[dict]:
             return [float({kv.key: kv.value for kv in m.status[0].values}["step_rate_hz"])
                     for m in msgs]
         for _ in range(rounds):
-            for case, topics in (("none", None), ("every channel", "*"),
-                                 ("the layout's channels", LAYOUT_TOPICS)):
-                clients = _Clients(port, topics, 1) if topics else None
+            rates["none"] += window()
+            for case, _, topics, niceness in STEP_CASES:
+                clients = _Clients(port, topics or LAYOUT_TOPICS, 1, niceness)
                 rates[case] += window()
-                if clients:
-                    clients.finish()
+                clients.finish()
     idle = statistics.median(rates["none"])
     rows = []
-    for case in ("every channel", "the layout's channels"):
+    for case, suffix, _, _ in STEP_CASES:
         busy = statistics.median(rates[case])
         rows.append(record(
-            "live_view", 128, "island_step_rate_" + ("all" if case == "every channel" else "layout"),
-            2, steps_per_s=round(busy, 1), without_client_steps_per_s=round(idle, 1),
+            "live_view", 128, "island_step_rate_" + suffix, 2, steps_per_s=round(busy, 1),
+            without_client_steps_per_s=round(idle, 1),
             slowdown_percent=round(100 * (1 - busy / idle), 1),
-            what=f"live node stepping as fast as it can: median of {len(rates[case])} 1 s "
-                 f"windows with a Foxglove client on {case} against {len(rates['none'])} "
-                 f"without, alternating (target: no more than 5 % slower)"))
+            what=f"live node stepping as fast as it can: median of {len(rates[case])} "
+                 f"diagnostics with a Foxglove client (Node.js, on this machine) on {case} "
+                 f"against {len(rates['none'])} without, alternating (target: no more than "
+                 f"5 % slower)"))
     return rows
 
 
