@@ -48,7 +48,7 @@ from .outputs import Outputs
 from .served_world import ServedWorld
 
 #: Messages queued per client before the oldest is dropped.
-BACKLOG = 8
+BACKLOG = 4
 #: A new subscriber's latched messages go out one per this period: a client subscribing to
 #: every channel at once would otherwise get more of them at once than its backlog holds.
 LATCHED_PERIOD_S = 0.02
