@@ -111,6 +111,13 @@ class CellworldNode(Node):
         self.create_service(edit, "~/load_world", self._service(self._load))
         self.create_service(Trigger, "~/list_worlds", self._service(self._list))
 
+        # The step timer lives on a hidden node of its own, spun after this one: an executor
+        # runs a node's ready timers before its ready services, and a node stepping flat out
+        # always has its step timer ready, so a request that arrived during a step would
+        # otherwise wait for the next step as well.
+        self.stepper = Node(f"_{self.get_name()}_stepper", namespace=self.get_namespace(),
+                            context=self.context, use_global_arguments=False,
+                            enable_rosout=False, start_parameter_services=False)
         self._rate_timers: dict = {}
         self._restart_timers()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._timer("diagnostics", self._publish_diagnostics))
@@ -183,8 +190,8 @@ class CellworldNode(Node):
                                       f"two parallel kernels at once may abort the process")
 
     def _restart_timers(self) -> None:
-        for timer in self._rate_timers.values():
-            self.destroy_timer(timer)
+        for name, timer in self._rate_timers.items():
+            self._timer_owner(name).destroy_timer(timer)
         self._rate_timers = {}
         for name, rate, fn in (("step", self.config.step_rate_hz, self._step_tick),
                                ("points", self.config.points_rate_hz, self._publish_points),
@@ -192,7 +199,11 @@ class CellworldNode(Node):
             period = _hz_period(rate)
             if period:
                 part = STEPPING if name == "step" else name
-                self._rate_timers[name] = self.create_timer(period, self._timer(part, fn))
+                self._rate_timers[name] = self._timer_owner(name).create_timer(
+                    period, self._timer(part, fn))
+
+    def _timer_owner(self, name: str) -> Node:
+        return self.stepper if name == "step" else self
 
     @staticmethod
     def _answer(response, successful: bool, reason: str):
@@ -296,6 +307,7 @@ class CellworldNode(Node):
         if self.live is not None:
             self.live.close()
         self.views.shutdown()
+        self.stepper.destroy_node()
         super().destroy_node()
 
     def _publish_diagnostics(self) -> None:
@@ -488,19 +500,40 @@ def _usage() -> str:
     return USAGE + "\n".join(lines)
 
 
+class _NodesInOrder(SingleThreadedExecutor):
+    """A single-threaded executor that serves its nodes in the order they were added (rclpy
+    keeps them in a set, in no order): the node's services before its stepper's timer."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._order: list[Node] = []
+
+    def add_node(self, node: Node) -> bool:
+        if node not in self._order:
+            self._order.append(node)
+        return super().add_node(node)
+
+    def get_nodes(self) -> list[Node]:
+        added = set(super().get_nodes())
+        return [n for n in self._order if n in added]
+
+
 def _spin(node: CellworldNode) -> None:
-    """Spin the node until shutdown on the executor its ``executor`` parameter names."""
+    """Spin the node and its stepper until shutdown on the executor its ``executor``
+    parameter names."""
     if node.config.executor == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
         executor.add_node(node)
+        executor.add_node(node.stepper)
         # Its spin() dispatches nothing in rclpy 7.1.6 (it never yields the GIL, so not even
         # a timer runs); spin_once() works.
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     else:
-        executor = SingleThreadedExecutor()
+        executor = _NodesInOrder()
         executor.add_node(node)
+        executor.add_node(node.stepper)
         executor.spin()
 
 

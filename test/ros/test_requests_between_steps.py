@@ -1,0 +1,26 @@
+"""While the node steps flat out, a request that arrives during a step is answered when that
+step ends, before the next one (an executor runs a node's ready timers before its ready
+services; the step timer lives on a node of its own, spun after the node's services)."""
+
+import statistics
+
+from cellworld_ros.tools.harness import NodeProcess, reason_value
+
+# a step that takes a few milliseconds, so that each request arrives during one
+PARAMS = {"scene": "island", "world_size": [128, 128, 128], "threads": 1,
+          "step_rate_hz": 5000.0, "points_rate_hz": 1.0}
+BOX = [5.0, 5.0, 5.0, 5.35, 5.35, 5.35]
+
+
+def test_a_request_made_during_a_step_is_answered_before_the_next_step(client):
+    with NodeProcess(PARAMS):
+        steps = []
+        for i in range(41):
+            reply = client.edit("/cellworld/spawn", box=BOX, mode="replace",
+                                element="sand" if i % 2 else "water")
+            assert reply.successful, reply.reason
+            steps.append(int(reason_value(reply.reason, "step")))
+    # each request was sent as soon as the previous reply came: one step in between, the
+    # one during which it arrived (it would be two if it waited for the next step too)
+    between = [b - a for a, b in zip(steps, steps[1:])]
+    assert statistics.median(between) == 1, between
