@@ -350,11 +350,15 @@ def node_rows(quick: bool) -> list[dict]:
             with Client("cellworld_bench_startup") as client:
                 clouds = client.collect("/cellworld/points", PointCloud2)
                 start = time.perf_counter()
-                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300):
+                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300) as node:
                     client.wait_for(clouds, timeout=300)
-                    rows.append(record("startup", 128, scene, 2,
-                                       ms=round(1e3 * (time.perf_counter() - start)),
-                                       what="node: process start to the first ~/points"))
+                    first_points = time.perf_counter() - start
+                    while "step kernel loaded" not in node.output():
+                        time.sleep(0.05)
+                    rows.append(record("startup", 128, scene, 2, ms=round(1e3 * first_points),
+                                       stepping_ms=round(1e3 * (time.perf_counter() - start)),
+                                       what="node: process start to the first ~/points "
+                                            "(stepping_ms: to the step kernel loaded, stepping)"))
 
     with Client("cellworld_bench") as client:
         def diag_rate(diag, wait_s: float = 0.0) -> float:
