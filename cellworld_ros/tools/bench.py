@@ -353,7 +353,8 @@ def node_rows(quick: bool) -> list[dict]:
                 with NodeProcess({"scene": "island"}, env=env, ready_timeout=300) as node:
                     client.wait_for(clouds, timeout=300)
                     first_points = time.perf_counter() - start
-                    while "step kernel loaded" not in node.output():
+                    deadline = time.time() + 300
+                    while "step kernel loaded" not in node.output() and time.time() < deadline:
                         time.sleep(0.05)
                     rows.append(record("startup", 128, scene, 2, ms=round(1e3 * first_points),
                                        stepping_ms=round(1e3 * (time.perf_counter() - start)),
