@@ -79,6 +79,17 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
     return np.ascontiguousarray(field)
 
 
+def matter_box(coarse: np.ndarray, shift: int, shape) -> np.ndarray:
+    """(lo x y z, hi x y z) in cells: the box of the blocks holding matter (skip distance 0),
+    empty (lo = hi = 0) where there is none."""
+    full = np.nonzero(coarse == 0)
+    if full[0].size == 0:
+        return np.zeros(6, np.int64)
+    lo = [int(a.min()) << shift for a in full]
+    hi = [min(int(a.max()) + 1 << shift, n) for a, n in zip(full, shape)]
+    return np.array(lo + hi, np.int64)
+
+
 @jit_inline
 def _clampi(value, lo, hi):
     return lo if value < lo else (hi if value > hi else value)
@@ -93,12 +104,12 @@ def _next_boundary(cell, step, p, inv):
 
 
 @jit_inline
-def _slab(p, inv, step, n, t0, t1, entry, axis):
-    """[t0, t1] clipped to 0 <= p + t d <= n on one axis (``inv`` = 1 / d), and the axis the
+def _slab(p, inv, step, lo, hi, t0, t1, entry, axis):
+    """[t0, t1] clipped to lo <= p + t d <= hi on one axis (``inv`` = 1 / d), and the axis the
     ray enters through; t0 > t1 where nothing is left."""
     if step == 0:
-        return (t0, t1, entry) if 0.0 <= p <= n else (math.inf, -math.inf, entry)
-    a, b = -p * inv, (n - p) * inv
+        return (t0, t1, entry) if lo <= p <= hi else (math.inf, -math.inf, entry)
+    a, b = (lo - p) * inv, (hi - p) * inv
     lo, hi = min(a, b), max(a, b)
     if lo > t0:
         t0, entry = lo, axis
@@ -106,12 +117,15 @@ def _slab(p, inv, step, n, t0, t1, entry, axis):
 
 
 @jit_inline
-def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
+def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
     """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
 
-    element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
+    ``box`` (lo x y z, hi x y z, in cells) holds every cell with matter: the ray is clipped to
+    it. element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
     """
-    nx, ny, nz = grid.shape
+    lx0, ly0, lz0, hx0, hy0, hz0 = box[0], box[1], box[2], box[3], box[4], box[5]
+    if hx0 <= lx0:
+        return math.inf, 0, 0, 0, 0, 0  # no matter at all
     sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
     sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
     sz = 1 if dz > 0.0 else (-1 if dz < 0.0 else 0)
@@ -119,23 +133,23 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
     ix = 1.0 / dx if sx != 0 else 0.0
     iy = 1.0 / dy if sy != 0 else 0.0
     iz = 1.0 / dz if sz != 0 else 0.0
-    # clip to the box [0, n]^3, slab by slab
-    t0, t1, entry = _slab(px, ix, sx, nx, 0.0, math.inf, -1, 0)
-    t0, t1, entry = _slab(py, iy, sy, ny, t0, t1, entry, 1)
-    t0, t1, entry = _slab(pz, iz, sz, nz, t0, t1, entry, 2)
+    # clip to the box of matter, slab by slab: outside it there is only air
+    t0, t1, entry = _slab(px, ix, sx, lx0, hx0, 0.0, math.inf, -1, 0)
+    t0, t1, entry = _slab(py, iy, sy, ly0, hy0, t0, t1, entry, 1)
+    t0, t1, entry = _slab(pz, iz, sz, lz0, hz0, t0, t1, entry, 2)
     if t0 > t1:
         return math.inf, 0, 0, 0, 0, 0
     t = t0
-    i = _clampi(int(math.floor(px + t * dx)), 0, nx - 1)
-    j = _clampi(int(math.floor(py + t * dy)), 0, ny - 1)
-    k = _clampi(int(math.floor(pz + t * dz)), 0, nz - 1)
+    i = _clampi(int(math.floor(px + t * dx)), lx0, hx0 - 1)
+    j = _clampi(int(math.floor(py + t * dy)), ly0, hy0 - 1)
+    k = _clampi(int(math.floor(pz + t * dz)), lz0, hz0 - 1)
     normal = 0
     if entry == 0:
-        i, normal = (0 if sx > 0 else nx - 1), -sx
+        i, normal = (lx0 if sx > 0 else hx0 - 1), -sx
     elif entry == 1:
-        j, normal = (0 if sy > 0 else ny - 1), -2 * sy
+        j, normal = (ly0 if sy > 0 else hy0 - 1), -2 * sy
     elif entry == 2:
-        k, normal = (0 if sz > 0 else nz - 1), -3 * sz
+        k, normal = (lz0 if sz > 0 else hz0 - 1), -3 * sz
     tdx = abs(ix) if sx != 0 else math.inf
     tdy = abs(iy) if sy != 0 else math.inf
     tdz = abs(iz) if sz != 0 else math.inf
@@ -160,22 +174,22 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
             if ux <= uy and ux <= uz:
                 t = ux
                 i = ex if sx > 0 else ex - 1
-                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
-                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, ly0), min(hy, hy0) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, lz0), min(hz, hz0) - 1)
                 normal = -sx
             elif uy <= uz:
                 t = uy
                 j = ey if sy > 0 else ey - 1
-                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
-                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, lx0), min(hx, hx0) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, lz0), min(hz, hz0) - 1)
                 normal = -2 * sy
             else:
                 t = uz
                 k = ez if sz > 0 else ez - 1
-                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
-                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, lx0), min(hx, hx0) - 1)
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, ly0), min(hy, hy0) - 1)
                 normal = -3 * sz
-            if i < 0 or i >= nx or j < 0 or j >= ny or k < 0 or k >= nz:
+            if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
                 return math.inf, 0, 0, 0, 0, 0
             tmx = _next_boundary(i, sx, px, ix)
             tmy = _next_boundary(j, sy, py, iy)
@@ -186,23 +200,23 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
             return t, e, normal, i, j, k
         if tmx <= tmy and tmx <= tmz:
             t, i, normal = tmx, i + sx, -sx
-            if i < 0 or i >= nx:
+            if i < lx0 or i >= hx0:
                 return math.inf, 0, 0, 0, 0, 0
             tmx += tdx
         elif tmy <= tmz:
             t, j, normal = tmy, j + sy, -2 * sy
-            if j < 0 or j >= ny:
+            if j < ly0 or j >= hy0:
                 return math.inf, 0, 0, 0, 0, 0
             tmy += tdy
         else:
             t, k, normal = tmz, k + sz, -3 * sz
-            if k < 0 or k >= nz:
+            if k < lz0 or k >= hz0:
                 return math.inf, 0, 0, 0, 0, 0
             tmz += tdz
 
 
 @jit_inline
-def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
+def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
     face's centre, remembered in ``shadows`` (bit f: known, bit f + 8: lit; f = the face)."""
     a = abs(normal) - 1
@@ -217,7 +231,7 @@ def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
     hx = i + 0.5 + (s if a == 0 else 0.0)
     hy = j + 0.5 + (s if a == 1 else 0.0)
     hz = k + 0.5 + (s if a == 2 else 0.0)
-    blocker = _cast(grid, coarse, shift, hx, hy, hz, light[0], light[1], light[2])[1]
+    blocker = _cast(grid, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2])[1]
     lit = blocker == 0
     # another thread may set another face's bits of this cell at once: a lost update only
     # means that face is cast again, never a wrong answer
@@ -226,7 +240,7 @@ def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
 
 
 @jit_parallel
-def _render(grid, coarse, shift, shadows, cam, rot, f, cx, cy, light, colors, table, background,
+def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table, background,
             rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
@@ -242,12 +256,12 @@ def _render(grid, coarse, shift, shadows, cam, rot, f, cx, cy, light, colors, ta
             dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
             dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
             dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-            t, e, normal, i, j, k = _cast(grid, coarse, shift, px, py, pz, dx, dy, dz)
+            t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz)
             labels[v, u] = e
             depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
             lit = False
             if e != 0 and normal != 0:
-                lit = _lit(grid, coarse, shift, shadows, i, j, k, normal, light)
+                lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
             shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
 
 
@@ -259,6 +273,7 @@ class TraversalRenderer:
     def __init__(self) -> None:
         self._version: object = None
         self._coarse: np.ndarray | None = None
+        self._box = np.zeros(6, np.int64)  # cells holding matter: lo x y z, hi x y z
         self._shadows: np.ndarray | None = None  # per cell and face: shadow known, lit
         self._table = shade_table()
 
@@ -267,6 +282,7 @@ class TraversalRenderer:
         key = (scene.version, scene.grid.shape)
         if self._coarse is None or scene.version is None or key != self._version:
             self._coarse = skip_distances(scene.grid)
+            self._box = matter_box(self._coarse, COARSE_SHIFT, scene.grid.shape)
             if self._shadows is None or self._shadows.shape != scene.grid.shape:
                 self._shadows = np.zeros(scene.grid.shape, np.uint16)
             else:
@@ -280,7 +296,7 @@ class TraversalRenderer:
         rgb = np.empty((k.height, k.width, 3), np.uint8)
         depth = np.empty((k.height, k.width), np.float32)
         labels = np.empty((k.height, k.width), np.uint8)
-        _render(scene.grid, self._coarse, COARSE_SHIFT, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
+        _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
                 k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
                 BACKGROUND, rgb, depth, labels)
         return Frame(rgb, depth, labels)
