@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..core.jit import jit_inline, jit_parallel
+from ..core.jit import jit, jit_inline, jit_parallel
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
 
 COARSE_SHIFT = 2  # 4^3 blocks
@@ -27,41 +27,49 @@ COARSE_SHIFT = 2  # 4^3 blocks
 MAX_SKIP = 15
 
 
-@jit_parallel
-def _coarse_occupancy(grid, shift, coarse) -> None:
+@jit
+def _skip_field(grid, shift, field) -> None:
+    """``field`` (one entry per block) := the capped Chebyshev distance in blocks to the nearest
+    block holding matter. One serial pass over the grid, then the two raster passes of the
+    chessboard distance transform over the blocks (exact for this metric: every step to any of
+    the 26 neighbours costs one)."""
     nx, ny, nz = grid.shape
-    cx, cy, cz = coarse.shape
-    for b in prange(cx):
-        for c in range(cy):
-            for d in range(cz):
-                filled = 0
-                for i in range(b << shift, min((b + 1) << shift, nx)):
-                    for j in range(c << shift, min((c + 1) << shift, ny)):
-                        for k in range(d << shift, min((d + 1) << shift, nz)):
-                            if grid[i, j, k] != 0:
-                                filled = 1
-                                break
-                        if filled:
-                            break
-                    if filled:
-                        break
-                coarse[b, c, d] = 0 if filled else MAX_SKIP + 1
-
-
-@jit_parallel
-def _chebyshev_last_axis(src, dst) -> None:
-    """One axis of the capped Chebyshev distance transform, along the last axis:
-    dst[.., x] = min over y of max(|x - y|, src[.., y])."""
-    n0, n1, n = src.shape
-    for a in prange(n0):
-        for b in range(n1):
-            for x in range(n):
-                best = src[a, b, x]
-                for y in range(max(0, x - MAX_SKIP), min(n, x + MAX_SKIP + 1)):
-                    value = max(abs(x - y), src[a, b, y])
-                    if value < best:
-                        best = value
-                dst[a, b, x] = best
+    cx, cy, cz = field.shape
+    far = MAX_SKIP + 1
+    field[:] = far
+    slab = np.empty((ny, nz), np.uint8)  # the OR of one block's x-slices: a plain, fast loop
+    for b in range(cx):
+        slab[:] = 0
+        for i in range(b << shift, min((b + 1) << shift, nx)):
+            for j in range(ny):
+                for k in range(nz):
+                    slab[j, k] |= grid[i, j, k]
+        for j in range(ny):
+            c = j >> shift
+            for k in range(nz):
+                if slab[j, k] != 0:
+                    field[b, c, k >> shift] = 0
+    # forward: the 13 neighbours that come earlier in raster order; backward: the other 13
+    for sweep in range(2):
+        s = 1 - 2 * sweep
+        for b0 in range(cx):
+            b = b0 if s > 0 else cx - 1 - b0
+            for c0 in range(cy):
+                c = c0 if s > 0 else cy - 1 - c0
+                for d0 in range(cz):
+                    d = d0 if s > 0 else cz - 1 - d0
+                    best = field[b, c, d]
+                    if best == 0:
+                        continue
+                    for db in range(-1, 1):
+                        for dc in range(-1, 2):
+                            for dd in range(-1, 2):
+                                if db == 0 and (dc > 0 or (dc == 0 and dd >= 0)):
+                                    continue  # not before (b, c, d) in this sweep's order
+                                bb, cc, ee = b + s * db, c + s * dc, d + s * dd
+                                if 0 <= bb < cx and 0 <= cc < cy and 0 <= ee < cz:
+                                    best = min(best, field[bb, cc, ee] + 1)
+                    field[b, c, d] = best
 
 
 def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
@@ -70,13 +78,8 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
     distance d may jump out of the cube of blocks of radius d - 1 around it: all air."""
     block = 1 << shift
     field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
-    _coarse_occupancy(grid, shift, field)
-    for axis in range(3):
-        moved = np.ascontiguousarray(np.moveaxis(field, axis, 2))
-        out = np.empty_like(moved)
-        _chebyshev_last_axis(moved, out)
-        field = np.moveaxis(out, 2, axis)
-    return np.ascontiguousarray(field)
+    _skip_field(grid, shift, field)
+    return field
 
 
 def matter_box(coarse: np.ndarray, shift: int, shape) -> np.ndarray:
@@ -241,14 +244,11 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
 
 @jit_parallel
 def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table, background,
-            rgb, depth, labels) -> None:
+            order, rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
-    half = (h + 1) // 2
     for row in prange(h):
-        # rows interleaved, top half with bottom half: each thread's share of rows mixes sky
-        # (cheap) with ground (dear), so no thread waits for the other
-        v = row // 2 if row % 2 == 0 else half + row // 2
+        v = order[row]
         oy = (v - cy) / f
         for u in range(w):
             ox = (u - cx) / f
@@ -265,6 +265,18 @@ def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, color
             shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
 
 
+def spread_rows(h: int) -> np.ndarray:
+    """The rows 0 .. h - 1 in bit-reversed order: any run of consecutive entries samples the
+    whole image evenly, so that every share of rows a thread takes mixes sky (cheap) with
+    ground (dear)."""
+    bits = max(1, (h - 1).bit_length())
+    codes = np.arange(1 << bits)
+    reversed_ = np.zeros_like(codes)
+    for b in range(bits):
+        reversed_ |= ((codes >> b) & 1) << (bits - 1 - b)
+    return reversed_[reversed_ < h].astype(np.int64)
+
+
 class TraversalRenderer:
     """Voxel traversal on the grid; keeps the coarse grid of the last world version seen."""
 
@@ -276,6 +288,12 @@ class TraversalRenderer:
         self._box = np.zeros(6, np.int64)  # cells holding matter: lo x y z, hi x y z
         self._shadows: np.ndarray | None = None  # per cell and face: shadow known, lit
         self._table = shade_table()
+        self._rows = np.zeros(0, np.int64)
+
+    def _order(self, h: int) -> np.ndarray:
+        if self._rows.size != h:
+            self._rows = spread_rows(h)
+        return self._rows
 
     def render(self, scene, camera):
         from .renderers import Frame
@@ -298,5 +316,5 @@ class TraversalRenderer:
         labels = np.empty((k.height, k.width), np.uint8)
         _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
                 k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
-                BACKGROUND, rgb, depth, labels)
+                BACKGROUND, self._order(k.height), rgb, depth, labels)
         return Frame(rgb, depth, labels)
