@@ -168,9 +168,11 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
             r = reach - 1
             lx, ly, lz = (bi - r) * block, (bj - r) * block, (bk - r) * block
             hx, hy, hz = (bi + r + 1) * block, (bj + r + 1) * block, (bk + r + 1) * block
-            ex = hx if sx > 0 else lx
-            ey = hy if sy > 0 else ly
-            ez = hz if sz > 0 else lz
+            # the cube's faces clipped to the box: a ray that leaves the box inside the cube
+            # leaves it there (past a face outside the box it would be outside already)
+            ex = min(hx, hx0) if sx > 0 else max(lx, lx0)
+            ey = min(hy, hy0) if sy > 0 else max(ly, ly0)
+            ez = min(hz, hz0) if sz > 0 else max(lz, lz0)
             ux = (ex - px) * ix if sx != 0 else math.inf
             uy = (ey - py) * iy if sy != 0 else math.inf
             uz = (ez - pz) * iz if sz != 0 else math.inf
