@@ -156,10 +156,9 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
     tdx = abs(ix) if sx != 0 else math.inf
     tdy = abs(iy) if sy != 0 else math.inf
     tdz = abs(iz) if sz != 0 else math.inf
-    tmx = _next_boundary(i, sx, px, ix)
-    tmy = _next_boundary(j, sy, py, iy)
-    tmz = _next_boundary(k, sz, pz, iz)
     block = 1 << shift
+    fresh = True  # the face crossings below are to be computed from the current cell
+    tmx = tmy = tmz = 0.0
     while True:
         bi, bj, bk = i >> shift, j >> shift, k >> shift
         reach = coarse[bi, bj, bk]
@@ -196,39 +195,47 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
                 normal = -3 * sz
             if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
                 return math.inf, 0, 0, 0, 0, 0
+            fresh = True
+            continue
+        # a block holding matter: walk its cells face by face until a hit or the ray leaves
+        # the block (its neighbour may be far from matter again: back to the jumps)
+        if fresh:
             tmx = _next_boundary(i, sx, px, ix)
             tmy = _next_boundary(j, sy, py, iy)
             tmz = _next_boundary(k, sz, pz, iz)
-            continue
-        e = grid[i, j, k]
-        if e != 0:
-            return t, e, normal, i, j, k
-        if tmx <= tmy and tmx <= tmz:
-            t, i, normal = tmx, i + sx, -sx
-            if i < lx0 or i >= hx0:
-                return math.inf, 0, 0, 0, 0, 0
-            tmx += tdx
-        elif tmy <= tmz:
-            t, j, normal = tmy, j + sy, -2 * sy
-            if j < ly0 or j >= hy0:
-                return math.inf, 0, 0, 0, 0, 0
-            tmy += tdy
-        else:
-            t, k, normal = tmz, k + sz, -3 * sz
-            if k < lz0 or k >= hz0:
-                return math.inf, 0, 0, 0, 0, 0
-            tmz += tdz
+            fresh = False
+        while True:
+            e = grid[i, j, k]
+            if e != 0:
+                return t, e, normal, i, j, k
+            if tmx <= tmy and tmx <= tmz:
+                t, i, normal = tmx, i + sx, -sx
+                tmx += tdx
+                if (i >> shift) != bi or i >= hx0:
+                    break
+            elif tmy <= tmz:
+                t, j, normal = tmy, j + sy, -2 * sy
+                tmy += tdy
+                if (j >> shift) != bj or j >= hy0:
+                    break
+            else:
+                t, k, normal = tmz, k + sz, -3 * sz
+                tmz += tdz
+                if (k >> shift) != bk or k >= hz0:
+                    break
+        if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
+            return math.inf, 0, 0, 0, 0, 0
 
 
 @jit_inline
 def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
-    face's centre, remembered in ``shadows`` (bit f: known, bit f + 8: lit; f = the face)."""
+    face's centre, remembered in ``shadows``. Of the two faces across an axis a at most one
+    faces the light, so a byte per cell holds all: bit a: known, bit a + 3: lit."""
     a = abs(normal) - 1
     if (light[a] if normal > 0 else -light[a]) <= 0.0:
         return False  # facing away from the light: ambient either way, no ray needed
-    face = 2 * a + (1 if normal > 0 else 0)
-    known, lit_bit = np.uint16(1 << face), np.uint16(1 << (face + 8))
+    known, lit_bit = np.uint8(1 << a), np.uint8(1 << (a + 3))
     word = shadows[i, j, k]
     if word & known:
         return (word & lit_bit) != 0
@@ -240,7 +247,7 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     lit = blocker == 0
     # another thread may set another face's bits of this cell at once: a lost update only
     # means that face is cast again, never a wrong answer
-    shadows[i, j, k] = shadows[i, j, k] | known | (lit_bit if lit else np.uint16(0))
+    shadows[i, j, k] = shadows[i, j, k] | known | (lit_bit if lit else np.uint8(0))
     return lit
 
 
@@ -304,7 +311,7 @@ class TraversalRenderer:
             self._coarse = skip_distances(scene.grid)
             self._box = matter_box(self._coarse, COARSE_SHIFT, scene.grid.shape)
             if self._shadows is None or self._shadows.shape != scene.grid.shape:
-                self._shadows = np.zeros(scene.grid.shape, np.uint16)
+                self._shadows = np.zeros(scene.grid.shape, np.uint8)
             else:
                 self._shadows.fill(0)
             self._version = key
