@@ -158,3 +158,17 @@ def test_a_changed_world_is_rendered_anew_under_a_new_version(renderer, table):
     assert not renderer.render(scene_of(grid, table, version=1), cam).labels.any()
     grid[:, :, 0] = table.id_of("sand")
     assert (renderer.render(scene_of(grid, table, version=2), cam).labels != 0).all()
+
+
+def test_a_ray_leaving_the_box_beside_matter_sees_nothing(renderer, table):
+    # matter along the x = 0 edge, low; the camera above it looks out through the x = 0 face:
+    # every ray leaves the box above the matter, so nothing is hit (a traversal that jumps
+    # through air past the box's face must not come back in onto the edge cells)
+    grid = np.zeros((16, 16, 16), np.uint8)
+    grid[0:2, :, 0:4] = table.id_of("stone")
+    grid[15, 15, 15] = table.id_of("stone")  # the matter spans the whole box
+    eye = np.asarray(ORIGIN) + np.array([1.0, 8.3, 9.0]) * VOXEL
+    cam = Camera(Intrinsics(21, 21, 20.0), Pose.looking_at(eye, eye + [-1.0, 0.01, -1.2]))
+    frame = renderer.render(scene_of(grid, table), cam)
+    assert not frame.labels.any() and np.isinf(frame.depth).all()
+    assert (frame.rgb == BACKGROUND).all()
