@@ -1,12 +1,18 @@
 """The default renderer: an Amanatides-Woo voxel traversal straight on the grid (numba).
 
-Each pixel's ray is clipped to the world's box and walks the cells it crosses, one face at a
-time, until it meets a non-vacuum cell. Rays cross air fast through a coarse grid of
-``2**COARSE_SHIFT`` cubes of cells holding each block's Chebyshev distance to the nearest block
-with matter: from a block at distance d the ray jumps straight out of the cube of empty blocks
-of radius d - 1 around it. A second walk, from the centre of the face hit toward the light,
-gives the face's shadow; it is remembered per face until the world changes. A change of the
-world costs one pass over the grid (the coarse distances), nothing more.
+Each pixel's ray is clipped to the box of the blocks that hold matter (outside it there is only
+air) and walks the cells it crosses, one face at a time, until it meets a non-vacuum cell. Rays
+cross air fast through a coarse grid of ``2**COARSE_SHIFT`` cubes of cells holding each block's
+Chebyshev distance to the nearest block with matter: from a block at distance d the ray jumps
+straight out of the cube of empty blocks of radius d - 1 around it (the cube cut to the box, so
+a ray that leaves the box during a jump is done). In a block with matter it walks cell by cell
+until it hits or leaves the block. A second walk, from the centre of the face hit toward the
+light, gives the face's shadow; it is remembered per face (a byte per cell) until the world
+changes. A change of the world costs one serial pass over the grid (the block occupancy) and
+two over the blocks (the distances), nothing more.
+
+Rows are handed to the threads in bit-reversed order, so that each thread's share mixes sky
+(cheap) with ground (dear).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
 that its optical z component is one metre, so the parameter of a hit is its depth in metres.
@@ -252,8 +258,8 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
 
 
 @jit_parallel
-def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table, background,
-            order, rgb, depth, labels) -> None:
+def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
+            background, order, rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
     for row in prange(h):
@@ -319,11 +325,11 @@ class TraversalRenderer:
         voxel = float(scene.voxel_size)
         origin = np.asarray(scene.origin, np.float64)
         cam = (np.asarray(camera.pose.position, np.float64) - origin) / voxel
-        rot = camera.pose.rotation() / voxel  # world metres -> cells
+        rot = np.ascontiguousarray(camera.pose.rotation() / voxel)  # world metres -> cells
         rgb = np.empty((k.height, k.width, 3), np.uint8)
         depth = np.empty((k.height, k.width), np.float32)
         labels = np.empty((k.height, k.width), np.uint8)
-        _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
-                k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
+        _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, rot, k.f,
+                k.cx, k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
                 BACKGROUND, self._order(k.height), rgb, depth, labels)
         return Frame(rgb, depth, labels)
