@@ -126,11 +126,12 @@ def _slab(p, inv, step, lo, hi, t0, t1, entry, axis):
 
 
 @jit_inline
-def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
+def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
     """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
 
     ``box`` (lo x y z, hi x y z, in cells) holds every cell with matter: the ray is clipped to
     it. element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
+    ``t_start``: the ray is known to cross only air before it (0: nothing known).
     """
     lx0, ly0, lz0, hx0, hy0, hz0 = box[0], box[1], box[2], box[3], box[4], box[5]
     if hx0 <= lx0:
@@ -148,6 +149,10 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz):
     t0, t1, entry = _slab(pz, iz, sz, lz0, hz0, t0, t1, entry, 2)
     if t0 > t1:
         return math.inf, 0, 0, 0, 0, 0
+    if t_start > t0:
+        if t_start > t1:
+            return math.inf, 0, 0, 0, 0, 0  # it leaves the box in air
+        t0, entry = t_start, -1  # an air cell: its entry face never counts
     t = t0
     i = _clampi(int(math.floor(px + t * dx)), lx0, hx0 - 1)
     j = _clampi(int(math.floor(py + t * dy)), ly0, hy0 - 1)
@@ -249,7 +254,7 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     hx = i + 0.5 + (s if a == 0 else 0.0)
     hy = j + 0.5 + (s if a == 1 else 0.0)
     hz = k + 0.5 + (s if a == 2 else 0.0)
-    blocker = _cast(grid, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2])[1]
+    blocker = _cast(grid, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2], 0.0)[1]
     lit = blocker == 0
     # another thread may set another face's bits of this cell at once: a lost update only
     # means that face is cast again, never a wrong answer
@@ -257,27 +262,110 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     return lit
 
 
+#: Pixels per side of a tile whose rays are first marched through air together.
+TILE = 8
+#: How far (cells) a tile's frustum keeps inside the air it is known to be in.
+TILE_MARGIN = 1e-3
+
+
+@jit_inline
+def _tile_start(coarse, shift, box, p, c, e):
+    """A ray parameter up to which the frustum p + t (c +- e) (a box of directions: every ray
+    of a tile lies in it) crosses only air: the frustum's cross-section, a box, marched through
+    the cubes of empty blocks. inf: no ray of the tile meets the box of matter; 0: nothing
+    known. A parameter returned is one the section was marched to: it then lies at least
+    ``TILE_MARGIN`` inside air, so that a ray started there starts in an air cell."""
+    lo = (box[0], box[1], box[2])
+    hi = (box[3], box[4], box[5])
+    if box[3] <= box[0]:
+        return math.inf
+    # before the cross-section overlaps the box of matter, it is in air
+    ta, tb = 0.0, math.inf
+    for a in range(3):
+        up, down = c[a] + e[a], c[a] - e[a]  # slopes of the section's upper and lower side
+        if up > 0.0:
+            ta = max(ta, (lo[a] - p[a]) / up)
+        elif p[a] < lo[a]:
+            return math.inf
+        elif up < 0.0:
+            tb = min(tb, (lo[a] - p[a]) / up)
+        if down < 0.0:
+            ta = max(ta, (hi[a] - p[a]) / down)
+        elif p[a] > hi[a]:
+            return math.inf
+        elif down > 0.0:
+            tb = min(tb, (hi[a] - p[a]) / down)
+    if ta > tb:
+        return math.inf
+    nx, ny, nz = coarse.shape
+    block = 1 << shift
+    t, safe = ta, 0.0
+    for _ in range(64):
+        # the block just ahead of the section's leading corner
+        ref = [0, 0, 0]
+        for a in range(3):
+            side = c[a] + e[a] if c[a] >= 0.0 else c[a] - e[a]
+            q = p[a] + t * side + (2 * TILE_MARGIN if c[a] >= 0.0 else -2 * TILE_MARGIN)
+            ref[a] = int(math.floor(q)) >> shift
+        if not (0 <= ref[0] < nx and 0 <= ref[1] < ny and 0 <= ref[2] < nz):
+            return safe
+        reach = coarse[ref[0], ref[1], ref[2]]
+        if reach == 0:
+            return safe
+        r = reach - 1
+        nxt = math.inf
+        for a in range(3):
+            low = (ref[a] - r) * block + TILE_MARGIN
+            high = (ref[a] + r + 1) * block - TILE_MARGIN
+            up, down = c[a] + e[a], c[a] - e[a]
+            if p[a] + t * up > high or p[a] + t * down < low:
+                return safe  # the section is not inside this cube of air
+            if up > 0.0:
+                nxt = min(nxt, (high - p[a]) / up)
+            if down < 0.0:
+                nxt = min(nxt, (low - p[a]) / down)
+        if not nxt > t or nxt == math.inf:
+            return safe
+        t = safe = nxt
+    return safe
+
+
 @jit_parallel
 def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
             background, order, rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
-    for row in prange(h):
-        v = order[row]
-        oy = (v - cy) / f
-        for u in range(w):
-            ox = (u - cx) / f
-            # world direction (optical z = 1 metre), in cells per metre
-            dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
-            dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
-            dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-            t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz)
-            labels[v, u] = e
-            depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
-            lit = False
-            if e != 0 and normal != 0:
-                lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
-            shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+    for band in prange(order.size):
+        v0 = order[band] * TILE
+        v1 = min(v0 + TILE, h)
+        for u0 in range(0, w, TILE):
+            u1 = min(u0 + TILE, w)
+            # the tile's directions: a centre and half-widths per world axis
+            ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
+            hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
+            centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
+                      rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
+                      rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
+            half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
+                    abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
+                    abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
+            t_start = _tile_start(coarse, shift, box, cam, centre, half)
+            for v in range(v0, v1):
+                oy = (v - cy) / f
+                for u in range(u0, u1):
+                    ox = (u - cx) / f
+                    # world direction (optical z = 1 metre), in cells per metre
+                    dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
+                    dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
+                    dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
+                    t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy,
+                                                  dz, t_start)
+                    labels[v, u] = e
+                    depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
+                    lit = False
+                    if e != 0 and normal != 0:
+                        lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
+                    shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
 
 
 def spread_rows(h: int) -> np.ndarray:
@@ -331,5 +419,5 @@ class TraversalRenderer:
         labels = np.empty((k.height, k.width), np.uint8)
         _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, rot, k.f,
                 k.cx, k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
-                BACKGROUND, self._order(k.height), rgb, depth, labels)
+                BACKGROUND, self._order(-(-k.height // TILE)), rgb, depth, labels)
         return Frame(rgb, depth, labels)
