@@ -11,8 +11,12 @@ light, gives the face's shadow; it is remembered per face (a byte per cell) unti
 changes. A change of the world costs one serial pass over the grid (the block occupancy) and
 two over the blocks (the distances), nothing more.
 
-Rows are handed to the threads in bit-reversed order, so that each thread's share mixes sky
-(cheap) with ground (dear).
+Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TILE``, and each
+tile's frustum (a box of directions holding all its rays) is first marched through the same
+cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
+the frustum stopped, in an air cell, and finds the same hit it would have found from the
+start. Bands of tiles are handed to the threads in bit-reversed order, so that each thread's
+share mixes sky (cheap) with ground (dear).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
 that its optical z component is one metre, so the parameter of a hit is its depth in metres.
@@ -369,9 +373,9 @@ def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, color
 
 
 def spread_rows(h: int) -> np.ndarray:
-    """The rows 0 .. h - 1 in bit-reversed order: any run of consecutive entries samples the
-    whole image evenly, so that every share of rows a thread takes mixes sky (cheap) with
-    ground (dear)."""
+    """The rows 0 .. h - 1 (of pixels or of tiles) in bit-reversed order: any run of
+    consecutive entries samples the whole image evenly, so that every share of rows a thread
+    takes mixes sky (cheap) with ground (dear)."""
     bits = max(1, (h - 1).bit_length())
     codes = np.arange(1 << bits)
     reversed_ = np.zeros_like(codes)
