@@ -1,12 +1,22 @@
 """The default renderer: an Amanatides-Woo voxel traversal straight on the grid (numba).
 
-Each pixel's ray is clipped to the world's box and walks the cells it crosses, one face at a
-time, until it meets a non-vacuum cell. Rays cross air fast through a coarse grid of
-``2**COARSE_SHIFT`` cubes of cells holding each block's Chebyshev distance to the nearest block
-with matter: from a block at distance d the ray jumps straight out of the cube of empty blocks
-of radius d - 1 around it. A second walk, from the centre of the face hit toward the light,
-gives the face's shadow; it is remembered per face until the world changes. A change of the
-world costs one pass over the grid (the coarse distances), nothing more.
+Each pixel's ray is clipped to the box of the blocks that hold matter (outside it there is only
+air) and walks the cells it crosses, one face at a time, until it meets a non-vacuum cell. Rays
+cross air fast through a coarse grid of ``2**COARSE_SHIFT`` cubes of cells holding each block's
+Chebyshev distance to the nearest block with matter: from a block at distance d the ray jumps
+straight out of the cube of empty blocks of radius d - 1 around it (the cube cut to the box, so
+a ray that leaves the box during a jump is done). In a block with matter it walks cell by cell
+until it hits or leaves the block. A second walk, from the centre of the face hit toward the
+light, gives the face's shadow; it is remembered per face (a byte per cell) until the world
+changes. A change of the world costs one serial pass over the grid (the block occupancy) and
+two over the blocks (the distances), nothing more.
+
+Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TILE``, and each
+tile's frustum (a box of directions holding all its rays) is first marched through the same
+cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
+the frustum stopped, in an air cell, and finds the same hit it would have found from the
+start. Bands of tiles are handed to the threads in bit-reversed order, so that each thread's
+share mixes sky (cheap) with ground (dear).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
 that its optical z component is one metre, so the parameter of a hit is its depth in metres.
@@ -19,7 +29,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..core.jit import jit_inline, jit_parallel
+from ..core.jit import jit, jit_inline, jit_parallel
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
 
 COARSE_SHIFT = 2  # 4^3 blocks
@@ -27,41 +37,49 @@ COARSE_SHIFT = 2  # 4^3 blocks
 MAX_SKIP = 15
 
 
-@jit_parallel
-def _coarse_occupancy(grid, shift, coarse) -> None:
+@jit
+def _skip_field(grid, shift, field) -> None:
+    """``field`` (one entry per block) := the capped Chebyshev distance in blocks to the nearest
+    block holding matter. One serial pass over the grid, then the two raster passes of the
+    chessboard distance transform over the blocks (exact for this metric: every step to any of
+    the 26 neighbours costs one)."""
     nx, ny, nz = grid.shape
-    cx, cy, cz = coarse.shape
-    for b in prange(cx):
-        for c in range(cy):
-            for d in range(cz):
-                filled = 0
-                for i in range(b << shift, min((b + 1) << shift, nx)):
-                    for j in range(c << shift, min((c + 1) << shift, ny)):
-                        for k in range(d << shift, min((d + 1) << shift, nz)):
-                            if grid[i, j, k] != 0:
-                                filled = 1
-                                break
-                        if filled:
-                            break
-                    if filled:
-                        break
-                coarse[b, c, d] = 0 if filled else MAX_SKIP + 1
-
-
-@jit_parallel
-def _chebyshev_last_axis(src, dst) -> None:
-    """One axis of the capped Chebyshev distance transform, along the last axis:
-    dst[.., x] = min over y of max(|x - y|, src[.., y])."""
-    n0, n1, n = src.shape
-    for a in prange(n0):
-        for b in range(n1):
-            for x in range(n):
-                best = src[a, b, x]
-                for y in range(max(0, x - MAX_SKIP), min(n, x + MAX_SKIP + 1)):
-                    value = max(abs(x - y), src[a, b, y])
-                    if value < best:
-                        best = value
-                dst[a, b, x] = best
+    cx, cy, cz = field.shape
+    far = MAX_SKIP + 1
+    field[:] = far
+    slab = np.empty((ny, nz), np.uint8)  # the OR of one block's x-slices: a plain, fast loop
+    for b in range(cx):
+        slab[:] = 0
+        for i in range(b << shift, min((b + 1) << shift, nx)):
+            for j in range(ny):
+                for k in range(nz):
+                    slab[j, k] |= grid[i, j, k]
+        for j in range(ny):
+            c = j >> shift
+            for k in range(nz):
+                if slab[j, k] != 0:
+                    field[b, c, k >> shift] = 0
+    # forward: the 13 neighbours that come earlier in raster order; backward: the other 13
+    for sweep in range(2):
+        s = 1 - 2 * sweep
+        for b0 in range(cx):
+            b = b0 if s > 0 else cx - 1 - b0
+            for c0 in range(cy):
+                c = c0 if s > 0 else cy - 1 - c0
+                for d0 in range(cz):
+                    d = d0 if s > 0 else cz - 1 - d0
+                    best = field[b, c, d]
+                    if best == 0:
+                        continue
+                    for db in range(-1, 1):
+                        for dc in range(-1, 2):
+                            for dd in range(-1, 2):
+                                if db == 0 and (dc > 0 or (dc == 0 and dd >= 0)):
+                                    continue  # not before (b, c, d) in this sweep's order
+                                bb, cc, ee = b + s * db, c + s * dc, d + s * dd
+                                if 0 <= bb < cx and 0 <= cc < cy and 0 <= ee < cz:
+                                    best = min(best, field[bb, cc, ee] + 1)
+                    field[b, c, d] = best
 
 
 def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
@@ -70,13 +88,19 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
     distance d may jump out of the cube of blocks of radius d - 1 around it: all air."""
     block = 1 << shift
     field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
-    _coarse_occupancy(grid, shift, field)
-    for axis in range(3):
-        moved = np.ascontiguousarray(np.moveaxis(field, axis, 2))
-        out = np.empty_like(moved)
-        _chebyshev_last_axis(moved, out)
-        field = np.moveaxis(out, 2, axis)
-    return np.ascontiguousarray(field)
+    _skip_field(grid, shift, field)
+    return field
+
+
+def matter_box(coarse: np.ndarray, shift: int, shape) -> np.ndarray:
+    """(lo x y z, hi x y z) in cells: the box of the blocks holding matter (skip distance 0),
+    empty (lo = hi = 0) where there is none."""
+    full = np.nonzero(coarse == 0)
+    if full[0].size == 0:
+        return np.zeros(6, np.int64)
+    lo = [int(a.min()) << shift for a in full]
+    hi = [min(int(a.max()) + 1 << shift, n) for a, n in zip(full, shape)]
+    return np.array(lo + hi, np.int64)
 
 
 @jit_inline
@@ -93,12 +117,12 @@ def _next_boundary(cell, step, p, inv):
 
 
 @jit_inline
-def _slab(p, inv, step, n, t0, t1, entry, axis):
-    """[t0, t1] clipped to 0 <= p + t d <= n on one axis (``inv`` = 1 / d), and the axis the
+def _slab(p, inv, step, lo, hi, t0, t1, entry, axis):
+    """[t0, t1] clipped to lo <= p + t d <= hi on one axis (``inv`` = 1 / d), and the axis the
     ray enters through; t0 > t1 where nothing is left."""
     if step == 0:
-        return (t0, t1, entry) if 0.0 <= p <= n else (math.inf, -math.inf, entry)
-    a, b = -p * inv, (n - p) * inv
+        return (t0, t1, entry) if lo <= p <= hi else (math.inf, -math.inf, entry)
+    a, b = (lo - p) * inv, (hi - p) * inv
     lo, hi = min(a, b), max(a, b)
     if lo > t0:
         t0, entry = lo, axis
@@ -106,12 +130,16 @@ def _slab(p, inv, step, n, t0, t1, entry, axis):
 
 
 @jit_inline
-def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
+def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
     """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
 
-    element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
+    ``box`` (lo x y z, hi x y z, in cells) holds every cell with matter: the ray is clipped to
+    it. element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
+    ``t_start``: the ray is known to cross only air before it (0: nothing known).
     """
-    nx, ny, nz = grid.shape
+    lx0, ly0, lz0, hx0, hy0, hz0 = box[0], box[1], box[2], box[3], box[4], box[5]
+    if hx0 <= lx0:
+        return math.inf, 0, 0, 0, 0, 0  # no matter at all
     sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
     sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
     sz = 1 if dz > 0.0 else (-1 if dz < 0.0 else 0)
@@ -119,30 +147,33 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
     ix = 1.0 / dx if sx != 0 else 0.0
     iy = 1.0 / dy if sy != 0 else 0.0
     iz = 1.0 / dz if sz != 0 else 0.0
-    # clip to the box [0, n]^3, slab by slab
-    t0, t1, entry = _slab(px, ix, sx, nx, 0.0, math.inf, -1, 0)
-    t0, t1, entry = _slab(py, iy, sy, ny, t0, t1, entry, 1)
-    t0, t1, entry = _slab(pz, iz, sz, nz, t0, t1, entry, 2)
+    # clip to the box of matter, slab by slab: outside it there is only air
+    t0, t1, entry = _slab(px, ix, sx, lx0, hx0, 0.0, math.inf, -1, 0)
+    t0, t1, entry = _slab(py, iy, sy, ly0, hy0, t0, t1, entry, 1)
+    t0, t1, entry = _slab(pz, iz, sz, lz0, hz0, t0, t1, entry, 2)
     if t0 > t1:
         return math.inf, 0, 0, 0, 0, 0
+    if t_start > t0:
+        if t_start > t1:
+            return math.inf, 0, 0, 0, 0, 0  # it leaves the box in air
+        t0, entry = t_start, -1  # an air cell: its entry face never counts
     t = t0
-    i = _clampi(int(math.floor(px + t * dx)), 0, nx - 1)
-    j = _clampi(int(math.floor(py + t * dy)), 0, ny - 1)
-    k = _clampi(int(math.floor(pz + t * dz)), 0, nz - 1)
+    i = _clampi(int(math.floor(px + t * dx)), lx0, hx0 - 1)
+    j = _clampi(int(math.floor(py + t * dy)), ly0, hy0 - 1)
+    k = _clampi(int(math.floor(pz + t * dz)), lz0, hz0 - 1)
     normal = 0
     if entry == 0:
-        i, normal = (0 if sx > 0 else nx - 1), -sx
+        i, normal = (lx0 if sx > 0 else hx0 - 1), -sx
     elif entry == 1:
-        j, normal = (0 if sy > 0 else ny - 1), -2 * sy
+        j, normal = (ly0 if sy > 0 else hy0 - 1), -2 * sy
     elif entry == 2:
-        k, normal = (0 if sz > 0 else nz - 1), -3 * sz
+        k, normal = (lz0 if sz > 0 else hz0 - 1), -3 * sz
     tdx = abs(ix) if sx != 0 else math.inf
     tdy = abs(iy) if sy != 0 else math.inf
     tdz = abs(iz) if sz != 0 else math.inf
-    tmx = _next_boundary(i, sx, px, ix)
-    tmy = _next_boundary(j, sy, py, iy)
-    tmz = _next_boundary(k, sz, pz, iz)
     block = 1 << shift
+    fresh = True  # the face crossings below are to be computed from the current cell
+    tmx = tmy = tmz = 0.0
     while True:
         bi, bj, bk = i >> shift, j >> shift, k >> shift
         reach = coarse[bi, bj, bk]
@@ -151,65 +182,75 @@ def _cast(grid, coarse, shift, px, py, pz, dx, dy, dz):
             r = reach - 1
             lx, ly, lz = (bi - r) * block, (bj - r) * block, (bk - r) * block
             hx, hy, hz = (bi + r + 1) * block, (bj + r + 1) * block, (bk + r + 1) * block
-            ex = hx if sx > 0 else lx
-            ey = hy if sy > 0 else ly
-            ez = hz if sz > 0 else lz
+            # the cube's faces clipped to the box: a ray that leaves the box inside the cube
+            # leaves it there (past a face outside the box it would be outside already)
+            ex = min(hx, hx0) if sx > 0 else max(lx, lx0)
+            ey = min(hy, hy0) if sy > 0 else max(ly, ly0)
+            ez = min(hz, hz0) if sz > 0 else max(lz, lz0)
             ux = (ex - px) * ix if sx != 0 else math.inf
             uy = (ey - py) * iy if sy != 0 else math.inf
             uz = (ez - pz) * iz if sz != 0 else math.inf
             if ux <= uy and ux <= uz:
                 t = ux
                 i = ex if sx > 0 else ex - 1
-                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
-                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, ly0), min(hy, hy0) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, lz0), min(hz, hz0) - 1)
                 normal = -sx
             elif uy <= uz:
                 t = uy
                 j = ey if sy > 0 else ey - 1
-                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
-                k = _clampi(int(math.floor(pz + t * dz)), max(lz, 0), min(hz, nz) - 1)
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, lx0), min(hx, hx0) - 1)
+                k = _clampi(int(math.floor(pz + t * dz)), max(lz, lz0), min(hz, hz0) - 1)
                 normal = -2 * sy
             else:
                 t = uz
                 k = ez if sz > 0 else ez - 1
-                i = _clampi(int(math.floor(px + t * dx)), max(lx, 0), min(hx, nx) - 1)
-                j = _clampi(int(math.floor(py + t * dy)), max(ly, 0), min(hy, ny) - 1)
+                i = _clampi(int(math.floor(px + t * dx)), max(lx, lx0), min(hx, hx0) - 1)
+                j = _clampi(int(math.floor(py + t * dy)), max(ly, ly0), min(hy, hy0) - 1)
                 normal = -3 * sz
-            if i < 0 or i >= nx or j < 0 or j >= ny or k < 0 or k >= nz:
+            if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
                 return math.inf, 0, 0, 0, 0, 0
+            fresh = True
+            continue
+        # a block holding matter: walk its cells face by face until a hit or the ray leaves
+        # the block (its neighbour may be far from matter again: back to the jumps)
+        if fresh:
             tmx = _next_boundary(i, sx, px, ix)
             tmy = _next_boundary(j, sy, py, iy)
             tmz = _next_boundary(k, sz, pz, iz)
-            continue
-        e = grid[i, j, k]
-        if e != 0:
-            return t, e, normal, i, j, k
-        if tmx <= tmy and tmx <= tmz:
-            t, i, normal = tmx, i + sx, -sx
-            if i < 0 or i >= nx:
-                return math.inf, 0, 0, 0, 0, 0
-            tmx += tdx
-        elif tmy <= tmz:
-            t, j, normal = tmy, j + sy, -2 * sy
-            if j < 0 or j >= ny:
-                return math.inf, 0, 0, 0, 0, 0
-            tmy += tdy
-        else:
-            t, k, normal = tmz, k + sz, -3 * sz
-            if k < 0 or k >= nz:
-                return math.inf, 0, 0, 0, 0, 0
-            tmz += tdz
+            fresh = False
+        while True:
+            e = grid[i, j, k]
+            if e != 0:
+                return t, e, normal, i, j, k
+            if tmx <= tmy and tmx <= tmz:
+                t, i, normal = tmx, i + sx, -sx
+                tmx += tdx
+                if (i >> shift) != bi or i >= hx0:
+                    break
+            elif tmy <= tmz:
+                t, j, normal = tmy, j + sy, -2 * sy
+                tmy += tdy
+                if (j >> shift) != bj or j >= hy0:
+                    break
+            else:
+                t, k, normal = tmz, k + sz, -3 * sz
+                tmz += tdz
+                if (k >> shift) != bk or k >= hz0:
+                    break
+        if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
+            return math.inf, 0, 0, 0, 0, 0
 
 
 @jit_inline
-def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
+def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
-    face's centre, remembered in ``shadows`` (bit f: known, bit f + 8: lit; f = the face)."""
+    face's centre, remembered in ``shadows``. Of the two faces across an axis a at most one
+    faces the light, so a byte per cell holds all: bit a: known, bit a + 3: lit."""
     a = abs(normal) - 1
     if (light[a] if normal > 0 else -light[a]) <= 0.0:
         return False  # facing away from the light: ambient either way, no ray needed
-    face = 2 * a + (1 if normal > 0 else 0)
-    known, lit_bit = np.uint16(1 << face), np.uint16(1 << (face + 8))
+    known, lit_bit = np.uint8(1 << a), np.uint8(1 << (a + 3))
     word = shadows[i, j, k]
     if word & known:
         return (word & lit_bit) != 0
@@ -217,38 +258,130 @@ def _lit(grid, coarse, shift, shadows, i, j, k, normal, light) -> bool:
     hx = i + 0.5 + (s if a == 0 else 0.0)
     hy = j + 0.5 + (s if a == 1 else 0.0)
     hz = k + 0.5 + (s if a == 2 else 0.0)
-    blocker = _cast(grid, coarse, shift, hx, hy, hz, light[0], light[1], light[2])[1]
+    blocker = _cast(grid, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2], 0.0)[1]
     lit = blocker == 0
     # another thread may set another face's bits of this cell at once: a lost update only
     # means that face is cast again, never a wrong answer
-    shadows[i, j, k] = shadows[i, j, k] | known | (lit_bit if lit else np.uint16(0))
+    shadows[i, j, k] = shadows[i, j, k] | known | (lit_bit if lit else np.uint8(0))
     return lit
 
 
+#: Pixels per side of a tile whose rays are first marched through air together.
+TILE = 8
+#: How far (cells) a tile's frustum keeps inside the air it is known to be in.
+TILE_MARGIN = 1e-3
+
+
+@jit_inline
+def _tile_start(coarse, shift, box, p, c, e):
+    """A ray parameter up to which the frustum p + t (c +- e) (a box of directions: every ray
+    of a tile lies in it) crosses only air: the frustum's cross-section, a box, marched through
+    the cubes of empty blocks. inf: no ray of the tile meets the box of matter; 0: nothing
+    known. A parameter returned is one the section was marched to: it then lies at least
+    ``TILE_MARGIN`` inside air, so that a ray started there starts in an air cell."""
+    lo = (box[0], box[1], box[2])
+    hi = (box[3], box[4], box[5])
+    if box[3] <= box[0]:
+        return math.inf
+    # before the cross-section overlaps the box of matter, it is in air
+    ta, tb = 0.0, math.inf
+    for a in range(3):
+        up, down = c[a] + e[a], c[a] - e[a]  # slopes of the section's upper and lower side
+        if up > 0.0:
+            ta = max(ta, (lo[a] - p[a]) / up)
+        elif p[a] < lo[a]:
+            return math.inf
+        elif up < 0.0:
+            tb = min(tb, (lo[a] - p[a]) / up)
+        if down < 0.0:
+            ta = max(ta, (hi[a] - p[a]) / down)
+        elif p[a] > hi[a]:
+            return math.inf
+        elif down > 0.0:
+            tb = min(tb, (hi[a] - p[a]) / down)
+    if ta > tb:
+        return math.inf
+    nx, ny, nz = coarse.shape
+    block = 1 << shift
+    t, safe = ta, 0.0
+    for _ in range(64):
+        # the block just ahead of the section's leading corner
+        ref = [0, 0, 0]
+        for a in range(3):
+            side = c[a] + e[a] if c[a] >= 0.0 else c[a] - e[a]
+            q = p[a] + t * side + (2 * TILE_MARGIN if c[a] >= 0.0 else -2 * TILE_MARGIN)
+            ref[a] = int(math.floor(q)) >> shift
+        if not (0 <= ref[0] < nx and 0 <= ref[1] < ny and 0 <= ref[2] < nz):
+            return safe
+        reach = coarse[ref[0], ref[1], ref[2]]
+        if reach == 0:
+            return safe
+        r = reach - 1
+        nxt = math.inf
+        for a in range(3):
+            low = (ref[a] - r) * block + TILE_MARGIN
+            high = (ref[a] + r + 1) * block - TILE_MARGIN
+            up, down = c[a] + e[a], c[a] - e[a]
+            if p[a] + t * up > high or p[a] + t * down < low:
+                return safe  # the section is not inside this cube of air
+            if up > 0.0:
+                nxt = min(nxt, (high - p[a]) / up)
+            if down < 0.0:
+                nxt = min(nxt, (low - p[a]) / down)
+        if not nxt > t or nxt == math.inf:
+            return safe
+        t = safe = nxt
+    return safe
+
+
 @jit_parallel
-def _render(grid, coarse, shift, shadows, cam, rot, f, cx, cy, light, colors, table, background,
-            rgb, depth, labels) -> None:
+def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
+            background, order, rgb, depth, labels) -> None:
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
-    half = (h + 1) // 2
-    for row in prange(h):
-        # rows interleaved, top half with bottom half: each thread's share of rows mixes sky
-        # (cheap) with ground (dear), so no thread waits for the other
-        v = row // 2 if row % 2 == 0 else half + row // 2
-        oy = (v - cy) / f
-        for u in range(w):
-            ox = (u - cx) / f
-            # world direction (optical z = 1 metre), in cells per metre
-            dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
-            dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
-            dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-            t, e, normal, i, j, k = _cast(grid, coarse, shift, px, py, pz, dx, dy, dz)
-            labels[v, u] = e
-            depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
-            lit = False
-            if e != 0 and normal != 0:
-                lit = _lit(grid, coarse, shift, shadows, i, j, k, normal, light)
-            shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+    for band in prange(order.size):
+        v0 = order[band] * TILE
+        v1 = min(v0 + TILE, h)
+        for u0 in range(0, w, TILE):
+            u1 = min(u0 + TILE, w)
+            # the tile's directions: a centre and half-widths per world axis
+            ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
+            hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
+            centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
+                      rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
+                      rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
+            half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
+                    abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
+                    abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
+            t_start = _tile_start(coarse, shift, box, cam, centre, half)
+            for v in range(v0, v1):
+                oy = (v - cy) / f
+                for u in range(u0, u1):
+                    ox = (u - cx) / f
+                    # world direction (optical z = 1 metre), in cells per metre
+                    dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
+                    dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
+                    dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
+                    t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy,
+                                                  dz, t_start)
+                    labels[v, u] = e
+                    depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
+                    lit = False
+                    if e != 0 and normal != 0:
+                        lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
+                    shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+
+
+def spread_rows(h: int) -> np.ndarray:
+    """The rows 0 .. h - 1 (of pixels or of tiles) in bit-reversed order: any run of
+    consecutive entries samples the whole image evenly, so that every share of rows a thread
+    takes mixes sky (cheap) with ground (dear)."""
+    bits = max(1, (h - 1).bit_length())
+    codes = np.arange(1 << bits)
+    reversed_ = np.zeros_like(codes)
+    for b in range(bits):
+        reversed_ |= ((codes >> b) & 1) << (bits - 1 - b)
+    return reversed_[reversed_ < h].astype(np.int64)
 
 
 class TraversalRenderer:
@@ -259,16 +392,24 @@ class TraversalRenderer:
     def __init__(self) -> None:
         self._version: object = None
         self._coarse: np.ndarray | None = None
+        self._box = np.zeros(6, np.int64)  # cells holding matter: lo x y z, hi x y z
         self._shadows: np.ndarray | None = None  # per cell and face: shadow known, lit
         self._table = shade_table()
+        self._rows = np.zeros(0, np.int64)
+
+    def _order(self, h: int) -> np.ndarray:
+        if self._rows.size != h:
+            self._rows = spread_rows(h)
+        return self._rows
 
     def render(self, scene, camera):
         from .renderers import Frame
         key = (scene.version, scene.grid.shape)
         if self._coarse is None or scene.version is None or key != self._version:
             self._coarse = skip_distances(scene.grid)
+            self._box = matter_box(self._coarse, COARSE_SHIFT, scene.grid.shape)
             if self._shadows is None or self._shadows.shape != scene.grid.shape:
-                self._shadows = np.zeros(scene.grid.shape, np.uint16)
+                self._shadows = np.zeros(scene.grid.shape, np.uint8)
             else:
                 self._shadows.fill(0)
             self._version = key
@@ -276,11 +417,11 @@ class TraversalRenderer:
         voxel = float(scene.voxel_size)
         origin = np.asarray(scene.origin, np.float64)
         cam = (np.asarray(camera.pose.position, np.float64) - origin) / voxel
-        rot = camera.pose.rotation() / voxel  # world metres -> cells
+        rot = np.ascontiguousarray(camera.pose.rotation() / voxel)  # world metres -> cells
         rgb = np.empty((k.height, k.width, 3), np.uint8)
         depth = np.empty((k.height, k.width), np.float32)
         labels = np.empty((k.height, k.width), np.uint8)
-        _render(scene.grid, self._coarse, COARSE_SHIFT, self._shadows, cam, np.ascontiguousarray(rot), k.f, k.cx,
-                k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
-                BACKGROUND, rgb, depth, labels)
+        _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, rot, k.f,
+                k.cx, k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
+                BACKGROUND, self._order(-(-k.height // TILE)), rgb, depth, labels)
         return Frame(rgb, depth, labels)
