@@ -41,8 +41,8 @@ from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_parallel
 from ..rng import keyed_bits
 from .words import load_word, store_word
-from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, SCATTERS, TILE,
-                     TOP_ONLY, TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP, Z)
+from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, TILE,
+                     TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP)
 
 _HALF_TILE = TILE // 2
 #: Interleaved groups of tile columns: balances threads whatever the matter's layout.
@@ -57,7 +57,8 @@ MATTER, FALLS_FIRST = 1, 2
 #: Classes of a block's column (``KernelTables.column_class``): its top voxel falls straight into
 #: the vacuum below (a fall needs no random bits); it may take part in anything else (the block
 #: goes the slow way). 0: empty, or a voxel at the bottom that cannot act from there.
-COLUMN_FALLS, COLUMN_SLOW = 1, 2
+#: (Bits 0 and 4, so that four columns' classes pack into one byte: see _word_classes.)
+COLUMN_FALLS, COLUMN_SLOW = 1, 0x10
 _BOTTOM = 0x0F  # the bottom layer's cells in a mask of a block's eight
 
 
@@ -70,10 +71,9 @@ class KernelTables(NamedTuple):
     product_mover: np.ndarray   # after REACT: what the mover's cell becomes
     product_target: np.ndarray  # after REACT: what the target's cell becomes
     reaction_index: np.ndarray  # after REACT: which reaction fired (for the ledger)
-    chains: np.ndarray          # [element, k]: k-th rule code of its chain, 0 ends it
-    orders: np.ndarray          # [rule, order code, k]: k-th candidate mask (rules.candidate_orders)
-    order_counts: np.ndarray    # [rule]: candidates of the rule
-    rule_flags: np.ndarray      # [rule]: rules.TOP_ONLY, rules.SCATTERS
+    turn_rows: np.ndarray       # [element, layer]: its row of the turn lists (turn_lists)
+    turn_masks: np.ndarray      # [row, order code, k]: k-th candidate mask of a turn
+    turn_lengths: np.ndarray    # [row]: candidates of the row
     traits: np.ndarray          # [element]: MATTER, FALLS_FIRST
     reach_bottom: np.ndarray    # [element]: masks it can try from the bottom layer (bit set)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
@@ -84,7 +84,7 @@ class KernelTables(NamedTuple):
 
 def kernel_tables(table: ElementTable) -> KernelTables:
     """Compile an element table for the kernel."""
-    orders, counts = rules.candidate_orders()
+    turn_rows, turn_masks, turn_lengths = turn_lists(table.chains)
     traits = np.zeros(table.size, dtype=np.uint8)
     reach_bottom = np.zeros(table.size, dtype=np.uint8)
     for e in table.elements:
@@ -107,9 +107,53 @@ def kernel_tables(table: ElementTable) -> KernelTables:
     return KernelTables(
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
-        chains=table.chains, orders=orders, order_counts=counts, rule_flags=rules.rule_flags(),
+        turn_rows=turn_rows, turn_masks=turn_masks, turn_lengths=turn_lengths,
         traits=traits, reach_bottom=reach_bottom, inert_uniform=table.inert_uniform,
         column_class=column_class, size=table.size, wall=table.wall)
+
+
+#: In a turn list, the place of the scatter cell (mask 0 is never a candidate: it is the cell
+#: itself).
+SCATTER_HERE = 0
+
+
+def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every candidate a voxel's turn tries, its rule chain flattened: the chain's rules in
+    order, each rule's candidates in the block's order (rules.candidate_orders), a scattering
+    rule's preceded by SCATTER_HERE; in the bottom layer without the top-only rules. The first
+    candidate that moves or reacts ends the turn, as the first rule that does ends the chain.
+
+    Elements with the same chain share a row: ``rows[element, layer]`` (layer 0 bottom, 1 top)
+    is its row of ``masks[row, order code, k]``, which holds ``lengths[row]`` candidates."""
+    orders, counts = rules.candidate_orders()
+    flags = rules.rule_flags()
+    rows = np.zeros((chains.shape[0], 2), dtype=np.int64)
+    lists: dict[tuple[int, ...], int] = {}
+    for element in range(chains.shape[0]):
+        chain = []
+        for code in chains[element]:
+            if code == 0:
+                break
+            chain.append(int(code))
+        for layer in (0, 1):
+            key = tuple(c for c in chain if layer == 1 or not flags[c] & rules.TOP_ONLY)
+            rows[element, layer] = lists.setdefault(key, len(lists))
+    parts_of = {}
+    for key, row in lists.items():
+        parts = []
+        for code in key:
+            if flags[code] & rules.SCATTERS:
+                parts.append(np.full((rules.PERM_CODES, 1), SCATTER_HERE, dtype=np.uint8))
+            parts.append(orders[code, :, :counts[code]])
+        parts_of[row] = np.concatenate(parts, axis=1) if parts else np.zeros(
+            (rules.PERM_CODES, 0), dtype=np.uint8)
+    width = max(max(p.shape[1] for p in parts_of.values()), 1)
+    masks = np.zeros((len(lists), rules.PERM_CODES, width), dtype=np.uint8)
+    lengths = np.zeros(len(lists), dtype=np.int64)
+    for row, part in parts_of.items():
+        masks[row, :, :part.shape[1]] = part
+        lengths[row] = part.shape[1]
+    return rows, masks, lengths
 
 # -- bit helpers -------------------------------------------------------------------------------
 
@@ -167,29 +211,21 @@ def _scatter_mask(r):
 
 
 @jit_inline
-def _turn(cells, c, used, r, tables, counts, g):
+def _turn(cells, c, used, order, scatter, tables, counts, g):
     """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
 
-    The first rule that moves or reacts ends the turn; each rule tries its candidates in the
-    order the block's order code gives (rules.candidate_orders)."""
-    a = cells[c]
-    order = (r >> PERM_SHIFT) % PERM_CODES
-    for k in range(tables.chains.shape[1]):
-        rule = tables.chains[a, k]
-        if rule == 0:
-            break
-        flags = tables.rule_flags[rule]
-        if (flags & TOP_ONLY) and not (c & Z):
-            continue  # its cells lie below this block
-        scatter = _scatter_mask(r) if flags & SCATTERS else 0
-        if scatter:
-            t = _transact(cells, c, c ^ scatter, used, tables, counts, g)
-            if t >= 0:
-                return t
-        for n in range(tables.order_counts[rule]):
-            t = _transact(cells, c, c ^ tables.orders[rule, order, n], used, tables, counts, g)
-            if t >= 0:
-                return t
+    The chain is the cell's turn list (turn_lists) under the block's order code ``order``;
+    ``scatter`` is the block's scatter cell mask (0: none)."""
+    row = tables.turn_rows[cells[c], c >> 2]
+    for n in range(tables.turn_lengths[row]):
+        m = np.int64(tables.turn_masks[row, order, n])
+        if m == SCATTER_HERE:
+            if scatter == 0:
+                continue
+            m = scatter
+        t = _transact(cells, c, c ^ m, used, tables, counts, g)
+        if t >= 0:
+            return t
     return used
 
 
@@ -205,6 +241,8 @@ def _block(cells, rbits, tables, counts, g) -> bool:
     for lc in range(8):
         occupied |= np.int64(tables.traits[cells[lc]] & MATTER) << lc
     used = 0
+    order = (r >> PERM_SHIFT) % PERM_CODES
+    scatter = _scatter_mask(r)
     for layer in range(1, -1, -1):
         shift = TURN_SHIFT_TOP if layer == 1 else TURN_SHIFT_BOTTOM
         start = (r >> shift) & 3
@@ -218,7 +256,7 @@ def _block(cells, rbits, tables, counts, g) -> bool:
             turns ^= low
             c = _square((start + _index_of_single_bit(low) * step) & 3) + 4 * layer
             if not _bit(used, c):
-                used = _turn(cells, c, used, r, tables, counts, g)
+                used = _turn(cells, c, used, order, scatter, tables, counts, g)
     return used != 0
 
 
@@ -391,34 +429,75 @@ def _put_column(word, j, column):
 
 
 @jit_inline
-def _step_four(flat, cells, x0, y0, z0, ny, nz, key, bx, by, bz, tables, counts, paths, g):
-    """Blocks bz .. bz + 3 of one column of blocks, wholly inside the box: each of the block
-    column's four cell columns is one 64-bit word (four blocks' z-pairs). A bit set per block
-    that changed."""
+def _column_in(word, j):
+    """The j-th 16-bit column of a word (block j of the four)."""
+    return (word >> (16 * j)) & 0xFFFF
+
+
+@jit_inline
+def _word_classes(word, column_class):
+    """The classes of a word's four columns, packed in one byte: bit j is COLUMN_FALLS of
+    column j, bit 4 + j its COLUMN_SLOW."""
+    return (np.int64(column_class[_column_in(word, 0)])
+            | (np.int64(column_class[_column_in(word, 1)]) << 1)
+            | (np.int64(column_class[_column_in(word, 2)]) << 2)
+            | (np.int64(column_class[_column_in(word, 3)]) << 3))
+
+
+@jit_inline
+def _lanes(blocks):
+    """A word mask covering the 16-bit columns of the blocks in the 4-bit mask ``blocks``: bit j
+    is spread to bits 16j .. 16j + 15 (the four bits land 16 apart; times 0xFFFF fills each)."""
+    spread = (blocks & 1) | ((blocks & 2) << 15) | ((blocks & 4) << 30) | ((blocks & 8) << 45)
+    return spread * 0xFFFF
+
+
+#: The bottom cell of each 16-bit column of a word.
+_BOTTOM_BYTES = np.int64(0x00FF00FF00FF00FF)
+
+
+@jit_inline
+def _fall_word(word, falling):
+    """``word`` with the columns of blocks ``falling`` (4-bit mask) fallen: each such column is
+    vacuum below a voxel, so its top byte moves into its bottom byte (a shift, no branch)."""
+    lanes = _lanes(falling)
+    return (word & ~lanes) | ((word >> 8) & _BOTTOM_BYTES & lanes)
+
+
+@jit_inline
+def _count4(mask):
+    """The number of bits set in a 4-bit mask."""
+    return (mask & 1) + ((mask >> 1) & 1) + ((mask >> 2) & 1) + ((mask >> 3) & 1)
+
+
+@jit_inline
+def _step_four(flat, x0, y0, z0, ny, nz, tables):
+    """The fast part of blocks bz .. bz + 3 of one column of blocks, wholly inside the box: each
+    of the block column's four cell columns is one 64-bit word (four blocks' z-pairs).
+
+    The four blocks are classed together from their columns' classes; the blocks that are
+    empty, resting or plain falls (the common case) are done on the words, without a branch.
+    The others are left as they are, for ``_step_block``. Returns the 4-bit masks of the blocks
+    that fell and of those left over (bit j: block bz + j)."""
     i0 = _column_start(x0, y0, z0, 0, ny, nz)
     i1 = _column_start(x0, y0, z0, 1, ny, nz)
     i2 = _column_start(x0, y0, z0, 2, ny, nz)
     i3 = _column_start(x0, y0, z0, 3, ny, nz)
     w0, w1 = load_word(flat, i0), load_word(flat, i1)
     w2, w3 = load_word(flat, i2), load_word(flat, i3)
-    if (w0 | w1 | w2 | w3) == 0:  # four empty blocks
-        paths[g, PATH_NOTHING] += 4
-        return 0
-    changed = 0
-    for j in range(4):
-        c0, c1, c2, c3, moved = _work_columns(
-            (w0 >> (16 * j)) & 0xFFFF, (w1 >> (16 * j)) & 0xFFFF, (w2 >> (16 * j)) & 0xFFFF,
-            (w3 >> (16 * j)) & 0xFFFF, cells, key, bx, by, bz + j, tables, counts, paths, g)
-        if moved:
-            w0, w1 = _put_column(w0, j, c0), _put_column(w1, j, c1)
-            w2, w3 = _put_column(w2, j, c2), _put_column(w3, j, c3)
-            changed |= 1 << j
-    if changed:
-        store_word(flat, i0, w0)
-        store_word(flat, i1, w1)
-        store_word(flat, i2, w2)
-        store_word(flat, i3, w3)
-    return changed
+    cc = tables.column_class
+    k0, k1 = _word_classes(w0, cc), _word_classes(w1, cc)
+    k2, k3 = _word_classes(w2, cc), _word_classes(w3, cc)
+    slow = (k0 | k1 | k2 | k3) >> 4  # blocks with a column that may do anything else
+    fast = ~slow & 0xF
+    f0, f1, f2, f3 = k0 & fast, k1 & fast, k2 & fast, k3 & fast  # falling columns
+    falls = f0 | f1 | f2 | f3
+    if falls:
+        store_word(flat, i0, _fall_word(w0, f0))
+        store_word(flat, i1, _fall_word(w1, f1))
+        store_word(flat, i2, _fall_word(w2, f2))
+        store_word(flat, i3, _fall_word(w3, f3))
+    return falls, slow
 
 # -- walking the world -------------------------------------------------------------------------
 
@@ -444,13 +523,11 @@ def _next_run(stable, tx, ty, tz, pbit, use_stable):
 
 
 @jit_inline
-def _mark_dirty(dirty, x0, y0, z_lo, z_hi, nx, ny, nz) -> None:
-    """Flag every tile within one cell of the blocks at (x0, y0) whose cells span z_lo..z_hi
-    (the changed blocks of one column of blocks: between two of them lie fewer cells than a
-    tile, so the span flags the same tiles as the blocks one by one)."""
+def _mark_dirty(dirty, x0, y0, tz0, tz1, nx, ny) -> None:
+    """Flag the tiles tz0 .. tz1 of every tile column within one cell of the column of blocks
+    at (x0, y0)."""
     tx0, tx1 = max(x0 - 1, 0) // TILE, min(x0 + 2, nx - 1) // TILE
     ty0, ty1 = max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE
-    tz0, tz1 = max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE
     for tx in range(tx0, tx1 + 1):
         for ty in range(ty0, ty1 + 1):
             for tz in range(tz0, tz1 + 1):
@@ -463,6 +540,71 @@ def _bit_span(mask):
     first = _index_of_single_bit(mask & -mask)
     last = 3 if mask & 8 else (2 if mask & 4 else (1 if mask & 2 else 0))
     return first, last
+
+
+@jit_inline
+def _grow_span(lo, hi, z_lo, z_hi, dirty, x0, y0, nx, ny, nz, use_stable):
+    """Add the tiles within one cell of the changed cells z_lo .. z_hi to the span lo .. hi of
+    tiles to flag (lo > hi: none). Changes come bottom up; a span that the new tiles do not
+    touch is flagged first, so that no tile between two changes is flagged."""
+    if not use_stable:
+        return lo, hi
+    t_lo, t_hi = max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE
+    if lo > hi:
+        return t_lo, t_hi
+    if t_lo > hi + 1:
+        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
+        return t_lo, t_hi
+    return lo, max(hi, t_hi)
+
+
+@jit_inline
+def _step_block_column(flat, cells, leftover, dirty, use_stable, x0, y0, bx, by, bz0, bz1,
+                       inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g):
+    """Blocks bz0 .. bz1 - 1 of the column of blocks at (x0, y0), in two passes: the fast part
+    of each run of four (``_step_four``) and the blocks at the ends one by one; then the blocks
+    the fast part left over. Keeping the branchy general path out of the first loop keeps that
+    loop short and its branches predictable. Flags the tiles that changes touched.
+
+    Returns the blocks that fell and the blocks that took the nothing path in the first pass."""
+    n_fall = 0
+    n_nothing = 0
+    n_left = 0
+    lo, hi = 0, -1  # the tiles to flag
+    bz = bz0
+    while bz < bz1:
+        z0 = 2 * bz - oz
+        if inside_xy and z0 >= 0 and z0 + 8 <= nz and bz + 4 <= bz1:
+            falls, slow = _step_four(flat, x0, y0, z0, ny, nz, tables)
+            for j in range(4):  # note the left-over blocks, without a branch
+                leftover[n_left] = bz + j
+                n_left += (slow >> j) & 1
+            f = _count4(falls)
+            n_fall += f
+            n_nothing += 4 - f - _count4(slow)
+            if falls:
+                first, last = _bit_span(falls)
+                lo, hi = _grow_span(lo, hi, z0 + 2 * first, z0 + 2 * last + 1, dirty, x0, y0,
+                                    nx, ny, nz, use_stable)
+            bz += 4
+        else:
+            if _step_block(flat, cells, x0, y0, z0, nx, ny, nz,
+                           inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz, tables,
+                           counts, paths, g):
+                lo, hi = _grow_span(lo, hi, z0, z0 + 1, dirty, x0, y0, nx, ny, nz, use_stable)
+            bz += 1
+    if lo <= hi:
+        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
+    lo, hi = 0, -1
+    for n in range(n_left):
+        bz = leftover[n]
+        z0 = 2 * bz - oz
+        if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, True, key, bx, by, bz, tables,
+                       counts, paths, g):
+            lo, hi = _grow_span(lo, hi, z0, z0 + 1, dirty, x0, y0, nx, ny, nz, use_stable)
+    if lo <= hi:
+        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
+    return n_fall, n_nothing
 
 
 @jit_parallel
@@ -481,6 +623,9 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
     ncols = ntx * nty
     for g in prange(GROUPS):
         cells = np.empty(8, dtype=np.uint8)
+        leftover = np.empty(nbz + 4, dtype=np.int64)
+        fall_blocks = 0  # counted here, not in ``paths``: a store per block costs
+        nothing_blocks = 0
         for col in range(g, ncols, GROUPS):  # a column of tiles, bottom to top
             tx, ty = col // nty, col % nty
             bx0, bx1 = _tile_blocks(tx, ox, nbx)
@@ -498,24 +643,13 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                     for by in range(by0, by1):
                         y0 = 2 * by - oy
                         inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
-                        bz = bz0
-                        while bz < bz1:
-                            z0 = 2 * bz - oz
-                            if inside_xy and z0 >= 0 and z0 + 8 <= nz and bz + 4 <= bz1:
-                                changed = _step_four(flat, cells, x0, y0, z0, ny, nz, key, bx,
-                                                     by, bz, tables, counts, paths, g)
-                                count = 4
-                            else:
-                                changed = _step_block(
-                                    flat, cells, x0, y0, z0, nx, ny, nz,
-                                    inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz,
-                                    tables, counts, paths, g)
-                                count = 1
-                            if changed and use_stable:
-                                first, last = _bit_span(np.int64(changed))
-                                _mark_dirty(dirty, x0, y0, z0 + 2 * first, z0 + 2 * last + 1,
-                                            nx, ny, nz)
-                            bz += count
+                        n_fall, n_nothing = _step_block_column(
+                            flat, cells, leftover, dirty, use_stable, x0, y0, bx, by, bz0,
+                            bz1, inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g)
+                        fall_blocks += n_fall
+                        nothing_blocks += n_nothing
+        paths[g, PATH_FALL] += fall_blocks
+        paths[g, PATH_NOTHING] += nothing_blocks
 
 
 @jit
