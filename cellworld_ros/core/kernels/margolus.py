@@ -523,54 +523,57 @@ def _next_run(stable, tx, ty, tz, pbit, use_stable):
 
 
 @jit_inline
-def _mark_dirty(dirty, x0, y0, tz0, tz1, nx, ny) -> None:
-    """Flag the tiles tz0 .. tz1 of every tile column within one cell of the column of blocks
-    at (x0, y0)."""
-    tx0, tx1 = max(x0 - 1, 0) // TILE, min(x0 + 2, nx - 1) // TILE
-    ty0, ty1 = max(y0 - 1, 0) // TILE, min(y0 + 2, ny - 1) // TILE
-    for tx in range(tx0, tx1 + 1):
-        for ty in range(ty0, ty1 + 1):
-            for tz in range(tz0, tz1 + 1):
-                dirty[tx, ty, tz] = 1
+def _neighbour_code(x0, y0, tx, ty, nx, ny):
+    """The tiles within one cell of the column of blocks at (x0, y0), relative to its tile
+    column (tx, ty), as a 9-bit code: bit 3 * (dx + 1) + (dy + 1) for tile (tx + dx, ty + dy)."""
+    code = 0
+    for dx in range(max(x0 - 1, 0) // TILE - tx, min(x0 + 2, nx - 1) // TILE - tx + 1):
+        for dy in range(max(y0 - 1, 0) // TILE - ty, min(y0 + 2, ny - 1) // TILE - ty + 1):
+            code |= 1 << (3 * (dx + 1) + dy + 1)
+    return np.uint16(code)
 
 
 @jit_inline
-def _bit_span(mask):
-    """The lowest and the highest bit set in a 4-bit ``mask`` (not 0)."""
-    first = _index_of_single_bit(mask & -mask)
-    last = 3 if mask & 8 else (2 if mask & 4 else (1 if mask & 2 else 0))
-    return first, last
+def _highest_bit(mask):
+    """The index of the highest bit set in a 4-bit ``mask`` (0 for 0), without a branch."""
+    return np.int64(mask >= 2) + np.int64(mask >= 4) + np.int64(mask >= 8)
 
 
 @jit_inline
-def _grow_span(lo, hi, z_lo, z_hi, dirty, x0, y0, nx, ny, nz, use_stable):
-    """Add the tiles within one cell of the changed cells z_lo .. z_hi to the span lo .. hi of
-    tiles to flag (lo > hi: none). Changes come bottom up; a span that the new tiles do not
-    touch is flagged first, so that no tile between two changes is flagged."""
-    if not use_stable:
-        return lo, hi
+def _touch(touched, z_lo, z_hi, nz, code):
+    """Add ``code`` (a _neighbour_code, or 0) to ``touched[tz]`` for the tiles on z within one
+    cell of the cells z_lo .. z_hi: at most ten cells, so three tiles; without a branch."""
     t_lo, t_hi = max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE
-    if lo > hi:
-        return t_lo, t_hi
-    if t_lo > hi + 1:
-        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
-        return t_lo, t_hi
-    return lo, max(hi, t_hi)
+    touched[t_lo] |= code
+    touched[min(t_lo + 1, t_hi)] |= code
+    touched[t_hi] |= code
 
 
 @jit_inline
-def _step_block_column(flat, cells, leftover, dirty, use_stable, x0, y0, bx, by, bz0, bz1,
+def _flag_touched(dirty, touched, tx, ty) -> None:
+    """Flag the tiles that ``touched`` notes around tile column (tx, ty); clear the notes."""
+    for tz in range(touched.size):
+        code = touched[tz]
+        if code:
+            touched[tz] = 0
+            for n in range(9):
+                if (code >> n) & 1:
+                    dirty[tx + n // 3 - 1, ty + n % 3 - 1, tz] = 1
+
+
+@jit_inline
+def _step_block_column(flat, cells, leftover, touched, code, x0, y0, bx, by, bz0, bz1,
                        inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g):
     """Blocks bz0 .. bz1 - 1 of the column of blocks at (x0, y0), in two passes: the fast part
     of each run of four (``_step_four``) and the blocks at the ends one by one; then the blocks
     the fast part left over. Keeping the branchy general path out of the first loop keeps that
-    loop short and its branches predictable. Flags the tiles that changes touched.
+    loop short and its branches predictable. The tiles a change touched get ``code`` in
+    ``touched`` (see _touch).
 
     Returns the blocks that fell and the blocks that took the nothing path in the first pass."""
     n_fall = 0
     n_nothing = 0
     n_left = 0
-    lo, hi = 0, -1  # the tiles to flag
     bz = bz0
     while bz < bz1:
         z0 = 2 * bz - oz
@@ -582,28 +585,22 @@ def _step_block_column(flat, cells, leftover, dirty, use_stable, x0, y0, bx, by,
             f = _count4(falls)
             n_fall += f
             n_nothing += 4 - f - _count4(slow)
-            if falls:
-                first, last = _bit_span(falls)
-                lo, hi = _grow_span(lo, hi, z0 + 2 * first, z0 + 2 * last + 1, dirty, x0, y0,
-                                    nx, ny, nz, use_stable)
+            first = _index_of_single_bit(falls & -falls)
+            _touch(touched, z0 + 2 * first, z0 + 2 * _highest_bit(falls) + 1, nz,
+                   code * np.uint16(falls != 0))
             bz += 4
         else:
             if _step_block(flat, cells, x0, y0, z0, nx, ny, nz,
                            inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz, tables,
                            counts, paths, g):
-                lo, hi = _grow_span(lo, hi, z0, z0 + 1, dirty, x0, y0, nx, ny, nz, use_stable)
+                _touch(touched, z0, z0 + 1, nz, code)
             bz += 1
-    if lo <= hi:
-        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
-    lo, hi = 0, -1
     for n in range(n_left):
         bz = leftover[n]
         z0 = 2 * bz - oz
         if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, True, key, bx, by, bz, tables,
                        counts, paths, g):
-            lo, hi = _grow_span(lo, hi, z0, z0 + 1, dirty, x0, y0, nx, ny, nz, use_stable)
-    if lo <= hi:
-        _mark_dirty(dirty, x0, y0, lo, hi, nx, ny)
+            _touch(touched, z0, z0 + 1, nz, code)
     return n_fall, n_nothing
 
 
@@ -624,6 +621,8 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
     for g in prange(GROUPS):
         cells = np.empty(8, dtype=np.uint8)
         leftover = np.empty(nbz + 4, dtype=np.int64)
+        # tiles on z that changes touched in this column of tiles, by neighbour (_touch)
+        touched = np.zeros(ntz, dtype=np.uint16)
         fall_blocks = 0  # counted here, not in ``paths``: a store per block costs
         nothing_blocks = 0
         for col in range(g, ncols, GROUPS):  # a column of tiles, bottom to top
@@ -644,10 +643,13 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                         y0 = 2 * by - oy
                         inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
                         n_fall, n_nothing = _step_block_column(
-                            flat, cells, leftover, dirty, use_stable, x0, y0, bx, by, bz0,
-                            bz1, inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g)
+                            flat, cells, leftover, touched,
+                            _neighbour_code(x0, y0, tx, ty, nx, ny), x0, y0, bx, by, bz0, bz1,
+                            inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g)
                         fall_blocks += n_fall
                         nothing_blocks += n_nothing
+            if use_stable:
+                _flag_touched(dirty, touched, tx, ty)
         paths[g, PATH_FALL] += fall_blocks
         paths[g, PATH_NOTHING] += nothing_blocks
 
