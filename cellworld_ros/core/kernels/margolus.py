@@ -5,9 +5,14 @@ react, swap) is the element table's ``action``, compiled from ``rules.outcome``.
 walks the blocks and runs the turns:
 
     step_world: for each column of tiles, for each run of tiles that may change
-        (settled tiles are skipped whole), for each column of blocks of the run, four blocks
-        at a time (_step_four) or one by one at the walls (_step_block): read the blocks'
-        cells, work each block out, write back what changed.
+        (settled tiles are skipped whole), for each column of blocks of the run
+        (_step_block_column), two passes:
+        1. four blocks at a time (_step_four): class them from their columns and do the
+           empty, resting and plain-fall ones on the words themselves, without a branch per
+           block; note the others. At the walls, blocks go one by one (_step_block);
+        2. the noted blocks one by one (_step_block): read the block's cells, work it out,
+           write back what changed. Kept out of the first loop, the branchy general path
+           does not slow the common case down.
 
 z is the grid's contiguous axis, so a block is four cell columns (q = lx + 2*ly) of two
 z-adjacent bytes each; one unaligned 64-bit word per cell column holds the z-pairs of four
@@ -24,7 +29,8 @@ A block takes one of three paths (``paths`` counts them, for the benchmark):
 
 Settled-tile cache: ``stable[tile]`` has bit ``p`` set when every block of partition ``p`` that
 touches the tile is known not to change. Such blocks are skipped. A change of any cell clears
-the bits of every tile within one cell of it (through ``dirty``, applied after the step). This is
+the bits of every tile within one cell of it (noted per column of tiles in ``touched``, then
+flagged in ``dirty``, applied after the step). This is
 exact because random bits only order turns and candidates, never decide whether a block can
 change.
 """
