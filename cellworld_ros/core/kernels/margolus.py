@@ -491,6 +491,8 @@ def _step_four(flat, x0, y0, z0, ny, nz, tables):
     i3 = _column_start(x0, y0, z0, 3, ny, nz)
     w0, w1 = load_word(flat, i0), load_word(flat, i1)
     w2, w3 = load_word(flat, i2), load_word(flat, i3)
+    if (w0 | w1 | w2 | w3) == 0:  # four empty blocks (air above a landscape): nothing to do
+        return 0, 0
     cc = tables.column_class
     k0, k1 = _word_classes(w0, cc), _word_classes(w1, cc)
     k2, k3 = _word_classes(w2, cc), _word_classes(w3, cc)
@@ -568,18 +570,20 @@ def _flag_touched(dirty, touched, tx, ty) -> None:
 
 
 @jit_inline
-def _step_block_column(flat, cells, leftover, touched, code, x0, y0, bx, by, bz0, bz1,
+def _step_block_column(flat, cells, leftover, touched, tx, ty, x0, y0, bx, by, bz0, bz1,
                        inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g):
     """Blocks bz0 .. bz1 - 1 of the column of blocks at (x0, y0), in two passes: the fast part
     of each run of four (``_step_four``) and the blocks at the ends one by one; then the blocks
     the fast part left over. Keeping the branchy general path out of the first loop keeps that
-    loop short and its branches predictable. The tiles a change touched get ``code`` in
-    ``touched`` (see _touch).
+    loop short and its branches predictable. The tiles a change touched get the column's
+    _neighbour_code in ``touched`` (see _touch); the code is worked out at the first change
+    (most columns of blocks of an awake tile change nothing, and it is 0 until then).
 
     Returns the blocks that fell and the blocks that took the nothing path in the first pass."""
     n_fall = 0
     n_nothing = 0
     n_left = 0
+    code = np.uint16(0)
     bz = bz0
     while bz < bz1:
         z0 = 2 * bz - oz
@@ -591,14 +595,18 @@ def _step_block_column(flat, cells, leftover, touched, code, x0, y0, bx, by, bz0
             f = _count4(falls)
             n_fall += f
             n_nothing += 4 - f - _count4(slow)
-            first = _index_of_single_bit(falls & -falls)
-            _touch(touched, z0 + 2 * first, z0 + 2 * _highest_bit(falls) + 1, nz,
-                   code * np.uint16(falls != 0))
+            if falls:
+                if code == 0:
+                    code = _neighbour_code(x0, y0, tx, ty, nx, ny)
+                first = _index_of_single_bit(falls & -falls)
+                _touch(touched, z0 + 2 * first, z0 + 2 * _highest_bit(falls) + 1, nz, code)
             bz += 4
         else:
             if _step_block(flat, cells, x0, y0, z0, nx, ny, nz,
                            inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz, tables,
                            counts, paths, g):
+                if code == 0:
+                    code = _neighbour_code(x0, y0, tx, ty, nx, ny)
                 _touch(touched, z0, z0 + 1, nz, code)
             bz += 1
     for n in range(n_left):
@@ -606,6 +614,8 @@ def _step_block_column(flat, cells, leftover, touched, code, x0, y0, bx, by, bz0
         z0 = 2 * bz - oz
         if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, True, key, bx, by, bz, tables,
                        counts, paths, g):
+            if code == 0:
+                code = _neighbour_code(x0, y0, tx, ty, nx, ny)
             _touch(touched, z0, z0 + 1, nz, code)
     return n_fall, n_nothing
 
@@ -649,8 +659,7 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                         y0 = 2 * by - oy
                         inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
                         n_fall, n_nothing = _step_block_column(
-                            flat, cells, leftover, touched,
-                            _neighbour_code(x0, y0, tx, ty, nx, ny), x0, y0, bx, by, bz0, bz1,
+                            flat, cells, leftover, touched, tx, ty, x0, y0, bx, by, bz0, bz1,
                             inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g)
                         fall_blocks += n_fall
                         nothing_blocks += n_nothing
