@@ -362,11 +362,20 @@ def node_rows(quick: bool) -> list[dict]:
                                             "(stepping_ms: to the step kernel loaded, stepping)"))
 
     with Client("cellworld_bench") as client:
-        def diag_rate(diag, wait_s: float = 0.0) -> float:
-            """The step rate of the second diagnostics message from now (after ``wait_s``)."""
+        def diag_rate(diag, wait_s: float = 0.0, window_s: float = 5.0) -> float:
+            """Steps per second over ``window_s`` (after ``wait_s``): the steps that two
+            diagnostics messages report, over the time between their arrivals (a node's own
+            ``step_rate_hz`` covers its last 50 steps, a few tens of milliseconds)."""
             time.sleep(wait_s)
-            msgs = client.wait_for(diag, count=len(diag) + 2, timeout=30)
-            return float({kv.key: kv.value for kv in msgs[-1].status[0].values}["step_rate_hz"])
+
+            def next_step() -> tuple[int, float]:
+                msg = client.wait_for(diag, count=len(diag) + 1, timeout=30)[-1]
+                arrived = time.perf_counter()
+                return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
+            first, start = next_step()
+            time.sleep(window_s - 0.5)
+            last, end = next_step()
+            return (last - first) / (end - start)
 
         # live step rate against the library, with and without a 100 Hz client
         progress("live node step rate, with and without a 100 Hz service client")
