@@ -184,7 +184,7 @@ STEP_CASES = (("every channel", "all", "*", 0),
               ("every channel, client at niceness 10", "all_client_niced", "*", 10))
 
 
-def step_rows(record, progress, rounds: int = 4) -> list[dict]:
+def step_rows(record, progress, rounds: int = 6) -> list[dict]:
     """Rounds of the step rate without a client and with one in each of STEP_CASES,
     alternating (the machine is shared: one window says little); medians."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -196,10 +196,19 @@ def step_rows(record, progress, rounds: int = 4) -> list[dict]:
         diag = ros.collect("/diagnostics", DiagnosticArray, qos=10)
 
         def window() -> list[float]:
+            """Steps per second over about 3 s: the steps two diagnostics messages report,
+            over the time between their arrivals (the node's own step_rate_hz covers its
+            last 50 steps, a few tens of milliseconds)."""
             time.sleep(1.0)
-            msgs = ros.wait_for(diag, count=len(diag) + 3, timeout=30)[-3:]
-            return [float({kv.key: kv.value for kv in m.status[0].values}["step_rate_hz"])
-                    for m in msgs]
+
+            def next_step() -> tuple[int, float]:
+                msg = ros.wait_for(diag, count=len(diag) + 1, timeout=30)[-1]
+                arrived = time.perf_counter()
+                return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
+            first, start = next_step()
+            time.sleep(2.5)
+            last, end = next_step()
+            return [(last - first) / (end - start)]
         for _ in range(rounds):
             rates["none"] += window()
             for case, _, topics, niceness in STEP_CASES:
@@ -214,8 +223,8 @@ def step_rows(record, progress, rounds: int = 4) -> list[dict]:
             "live_view", 128, "island_step_rate_" + suffix, 2, steps_per_s=round(busy, 1),
             without_client_steps_per_s=round(idle, 1),
             slowdown_percent=round(100 * (1 - busy / idle), 1),
-            what=f"live node stepping as fast as it can: median of {len(rates[case])} "
-                 f"diagnostics with a Foxglove client (Node.js, on this machine) on {case} "
+            what=f"live node stepping as fast as it can: median of {len(rates[case])} 3 s "
+                 f"windows with a Foxglove client (Node.js, on this machine) on {case} "
                  f"against {len(rates['none'])} without, alternating (target: no more than "
                  f"5 % slower)"))
     return rows
