@@ -142,7 +142,10 @@ class CellworldNode(Node):
             f"scene {self.served.scene.name!r}: {list(w.shape)} cells of {w.voxel_size} m, "
             f"seed {w.seed}; stepping at {self.config.step_rate_hz} Hz"
             f"{' (paused)' if self.paused else ''}; data from {config_dir()}")
-        # last: the world is out before the kernel's compiler holds numba's lock
+        # Last: the world is out, and what the executor runs is compiled (the report of
+        # /diagnostics: counts and state hash), before the kernel's compile holds numba's
+        # lock for a minute or two on a first start. Only ~/step_simulation waits for it.
+        self.served.report()
         self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded)
         self._kernel.start()
 

@@ -350,7 +350,8 @@ def node_rows(quick: bool) -> list[dict]:
             with Client("cellworld_bench_startup") as client:
                 clouds = client.collect("/cellworld/points", PointCloud2)
                 start = time.perf_counter()
-                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300) as node:
+                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300,
+                                 wait_for_kernel=False) as node:
                     client.wait_for(clouds, timeout=300)
                     first_points = time.perf_counter() - start
                     deadline = time.time() + 300

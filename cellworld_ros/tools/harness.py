@@ -47,11 +47,15 @@ class NodeProcess:
     """``cellworld_node`` with the given parameters, in its own process.
 
     The live view is off (``live_view_port: 0``) unless ``params`` ask for a port (see
-    :func:`free_port`): tests and benchmarks run nodes in parallel."""
+    :func:`free_port`): tests and benchmarks run nodes in parallel. The node is ready when it
+    serves its world and, unless ``wait_for_kernel`` is false, its step kernel is in (on a
+    first start with an empty numba cache, compiling it takes a couple of minutes)."""
 
     def __init__(self, params: dict | None = None, params_file: Path | None = None,
-                 ready_timeout: float = 120.0, command: list[str] | None = None, env=None,
-                 cwd: Path | None = None):
+                 ready_timeout: float = 300.0, command: list[str] | None = None, env=None,
+                 cwd: Path | None = None, wait_for_kernel: bool = True):
+        self._ready_marks = ("ready in", "step kernel loaded") if wait_for_kernel else (
+            "ready in",)
         args = list(command or NODE_COMMAND) + ["--ros-args"]
         if params_file:
             args += ["--params-file", str(params_file)]
@@ -70,7 +74,8 @@ class NodeProcess:
     def _wait_ready(self, timeout: float) -> None:
         deadline = time.time() + timeout
         while time.time() < deadline:
-            if "ready in" in self.output():
+            output = self.output()
+            if all(mark in output for mark in self._ready_marks):
                 return
             if self.proc.poll() is not None:
                 msg = f"node exited with {self.proc.returncode}:\n{self.output()}"

@@ -16,7 +16,8 @@ PARAMS = {"scene": "sand_stream", "world_size": [16, 16, 16], "step_rate_hz": 10
 
 
 def slow_kernel(release: str) -> NodeProcess:
-    return NodeProcess(PARAMS, command=[sys.executable, str(SLOW), release])
+    return NodeProcess(PARAMS, command=[sys.executable, str(SLOW), release],
+                       wait_for_kernel=False)
 
 
 def _values(msg) -> dict:
