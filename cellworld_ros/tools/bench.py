@@ -370,7 +370,7 @@ def node_rows(quick: bool) -> list[dict]:
             time.sleep(wait_s)
 
             def next_step() -> tuple[int, float]:
-                msg = client.wait_for(diag, count=len(diag) + 1, timeout=30)[-1]
+                msg = client.next_message(diag, timeout=30)
                 arrived = time.perf_counter()
                 return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
             first, start = next_step()

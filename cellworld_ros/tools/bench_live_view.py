@@ -202,7 +202,7 @@ def step_rows(record, progress, rounds: int = 6) -> list[dict]:
             time.sleep(1.0)
 
             def next_step() -> tuple[int, float]:
-                msg = ros.wait_for(diag, count=len(diag) + 1, timeout=30)[-1]
+                msg = ros.next_message(diag, timeout=30)
                 arrived = time.perf_counter()
                 return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
             first, start = next_step()

@@ -196,6 +196,17 @@ class Client:
         msg = f"got {len(got)} of {count} messages in {timeout} s: {[_brief(m) for m in got][:20]}"
         raise TimeoutError(msg)
 
+    def next_message(self, received: list, timeout: float = 20.0):
+        """The next message to arrive in ``received`` (a :meth:`collect` list) from now."""
+        seen = len(received)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if len(received) > seen:
+                return received[seen]
+            time.sleep(0.005)
+        msg = f"no new message in {timeout} s"
+        raise TimeoutError(msg)
+
     # -- services ----------------------------------------------------------------------------
     def call(self, name: str, srv_type, request=None, timeout: float = 30.0):
         client = self._clients.get(name)
