@@ -48,6 +48,7 @@ from .cameras.rig import CameraRig, output_key
 from .cameras.settings import split_camera_parameter
 from .parameters import ConfigError
 from .paths import DataNotFoundError, config_dir
+from .schedule import StepSchedule
 from .served_world import EditOutcome, ServedWorld
 from .views import MarkerCap, ViewThread, WorldCopy
 
@@ -118,6 +119,7 @@ class CellworldNode(Node):
         self.stepper = Node(f"_{self.get_name()}_stepper", namespace=self.get_namespace(),
                             context=self.context, use_global_arguments=False,
                             enable_rosout=False, start_parameter_services=False)
+        self._schedule = StepSchedule(self.config.step_rate_hz)
         self._rate_timers: dict = {}
         self._restart_timers()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._timer("diagnostics", self._publish_diagnostics))
@@ -196,6 +198,7 @@ class CellworldNode(Node):
         for name, timer in self._rate_timers.items():
             self._timer_owner(name).destroy_timer(timer)
         self._rate_timers = {}
+        self._schedule.restart(self.config.step_rate_hz)
         for name, rate, fn in (("step", self.config.step_rate_hz, self._step_tick),
                                ("points", self.config.points_rate_hz, self._publish_points),
                                ("markers", self.config.markers_rate_hz, self._publish_markers)):
@@ -235,9 +238,11 @@ class CellworldNode(Node):
     # -- stepping and publishing -------------------------------------------------------------
     def _step_tick(self) -> None:
         if self.paused or not self._kernel.ready.is_set():
+            self._schedule.restart()
             return
-        self.served.step(1)
-        self._publish_clock()
+        for _ in range(self._schedule.steps_due()):
+            self.served.step(1)
+            self._publish_clock()
 
     def _publish_clock(self) -> None:
         self.outputs.publish("clock", messages.clock(self.served.state.step,
