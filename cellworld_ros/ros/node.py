@@ -38,6 +38,7 @@ from ..render.renderers import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import live_view, messages, parameters, requests
+from .allocator import keep_large_buffers
 from .brush import Brush
 from .faults import STEPPING, Faults
 from .kernel_loader import KernelLoader
@@ -558,6 +559,7 @@ def main(args=None) -> int:
     except DataNotFoundError as exc:
         print(f"cellworld_node: cannot start: {exc}", file=sys.stderr)
         return 2
+    keep_large_buffers()  # clouds reuse their pages (allocator.py says why)
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - e.g. a params file that does not parse

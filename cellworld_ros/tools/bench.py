@@ -480,8 +480,10 @@ def cloud_row() -> dict:
     from ..ros import messages
     from ..ros.node import LATCHED
     progress("PointCloud2 of 1M voxels, built and published")
+    from ..ros.allocator import keep_large_buffers
     from ..ros.middleware import use_node_profile
     use_node_profile()  # as the node publishes (its cloud's topic name picks its writer profile)
+    keep_large_buffers()  # and allocates
     table = load_element_table(config_dir() / "elements.yaml")
     world = World.fresh(np.full((128, 128, 64), table.id_of("stone"), np.uint8), table.size)
     sink = subprocess.Popen([sys.executable, "-c", _SINK], stdin=subprocess.PIPE,
