@@ -363,20 +363,10 @@ def node_rows(quick: bool) -> list[dict]:
                                             "(stepping_ms: to the step kernel loaded, stepping)"))
 
     with Client("cellworld_bench") as client:
-        def diag_rate(diag, wait_s: float = 0.0, window_s: float = 5.0) -> float:
-            """Steps per second over ``window_s`` (after ``wait_s``): the steps that two
-            diagnostics messages report, over the time between their arrivals (a node's own
-            ``step_rate_hz`` covers its last 50 steps, a few tens of milliseconds)."""
+        def diag_rate(diag, wait_s: float = 0.0) -> float:
+            """Steps per second over 5 s, after ``wait_s``."""
             time.sleep(wait_s)
-
-            def next_step() -> tuple[int, float]:
-                msg = client.next_message(diag, timeout=30)
-                arrived = time.perf_counter()
-                return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
-            first, start = next_step()
-            time.sleep(window_s - 0.5)
-            last, end = next_step()
-            return (last - first) / (end - start)
+            return client.step_rate(diag, 5.0)
 
         # live step rate against the library, with and without a 100 Hz client
         progress("live node step rate, with and without a 100 Hz service client")

@@ -196,19 +196,8 @@ def step_rows(record, progress, rounds: int = 6) -> list[dict]:
         diag = ros.collect("/diagnostics", DiagnosticArray, qos=10)
 
         def window() -> list[float]:
-            """Steps per second over about 3 s: the steps two diagnostics messages report,
-            over the time between their arrivals (the node's own step_rate_hz covers its
-            last 50 steps, a few tens of milliseconds)."""
             time.sleep(1.0)
-
-            def next_step() -> tuple[int, float]:
-                msg = ros.next_message(diag, timeout=30)
-                arrived = time.perf_counter()
-                return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
-            first, start = next_step()
-            time.sleep(2.5)
-            last, end = next_step()
-            return [(last - first) / (end - start)]
+            return [ros.step_rate(diag, 3.0)]
         for _ in range(rounds):
             rates["none"] += window()
             for case, _, topics, niceness in STEP_CASES:

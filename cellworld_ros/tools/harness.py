@@ -207,6 +207,20 @@ class Client:
         msg = f"no new message in {timeout} s"
         raise TimeoutError(msg)
 
+    def step_rate(self, diagnostics: list, window_s: float) -> float:
+        """The node's steps per second over about ``window_s``: the steps that two
+        ``/diagnostics`` messages (a :meth:`collect` list) report, over the time between their
+        arrivals. (The node's own ``step_rate_hz`` covers its last 50 steps, a few tens of
+        milliseconds.)"""
+        def next_step() -> tuple[int, float]:
+            msg = self.next_message(diagnostics, timeout=30)
+            arrived = time.perf_counter()
+            return int({kv.key: kv.value for kv in msg.status[0].values}["step"]), arrived
+        first, start = next_step()
+        time.sleep(max(window_s - 0.5, 0.0))  # the next message comes within a second
+        last, end = next_step()
+        return (last - first) / (end - start)
+
     # -- services ----------------------------------------------------------------------------
     def call(self, name: str, srv_type, request=None, timeout: float = 30.0):
         client = self._clients.get(name)
