@@ -5,7 +5,7 @@
 "use strict";
 
 const { performance } = require("perf_hooks");
-const { FoxgloveClient } = require("./foxglove_client");
+const { FoxgloveClient, finish, runMain } = require("./foxglove_client");
 
 async function main() {
   const [url, topicsText] = process.argv.slice(2);
@@ -33,13 +33,8 @@ async function main() {
       t.bytes += r.size;
       t.latency_ms.push(Number(arrivals[i] - r.logTime) / 1e6);
     });
-    await client.close();
-    process.stdout.write(JSON.stringify(out) + "\n");
-    process.exit(0);
+    await finish(client, out);
   });
 }
 
-main().catch((err) => {
-  process.stderr.write(`bench failed: ${err.stack || err}\n`);
-  process.exit(1);
-});
+runMain("bench", main);

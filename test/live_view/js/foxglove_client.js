@@ -275,4 +275,19 @@ function parameterValue(type, value) {
   return v;
 }
 
-module.exports = { FoxgloveClient, SUBPROTOCOL, pointStampedCdr, cloudSummary, voxelSummary, parameterValue };
+// How every script here ends: its result as one JSON line on stdout after a clean close, or
+// its failure on stderr with exit code 1.
+async function finish(client, out, replacer) {
+  await client.close();
+  process.stdout.write(JSON.stringify(out, replacer) + "\n");
+  process.exit(0);
+}
+
+function runMain(name, main) {
+  main().catch((err) => {
+    process.stderr.write(`${name} failed: ${err.stack || err}\n`);
+    process.exit(1);
+  });
+}
+
+module.exports = { FoxgloveClient, SUBPROTOCOL, pointStampedCdr, cloudSummary, voxelSummary, parameterValue, finish, runMain };

@@ -4,7 +4,7 @@
 // "after": counts to reach (on the subscribed topics) after publishing.
 "use strict";
 
-const { FoxgloveClient } = require("./foxglove_client");
+const { FoxgloveClient, finish, runMain } = require("./foxglove_client");
 
 function plain(value) {
   return JSON.parse(JSON.stringify(value, (k, v) => {
@@ -31,12 +31,7 @@ async function main() {
   await client.waitFor(reached(plan.after || {}), () => `messages ${JSON.stringify(plan.after)}`);
   const out = { received: {}, statuses: client.statuses.map((s) => s.message) };
   for (const t of wanted) out.received[t] = client.messages(t).map((m) => ({ logTime: Number(m.logTime), message: plain(m.message) }));
-  await client.close();
-  process.stdout.write(JSON.stringify(out) + "\n");
-  process.exit(0);
+  await finish(client, out);
 }
 
-main().catch((err) => {
-  process.stderr.write(`probe failed: ${err.stack || err}\n`);
-  process.exit(1);
-});
+runMain("probe", main);

@@ -5,7 +5,7 @@
 // Prints one JSON object (what was seen) on stdout.
 "use strict";
 
-const { FoxgloveClient, pointStampedCdr, cloudSummary, voxelSummary, parameterValue } = require("./foxglove_client");
+const { FoxgloveClient, pointStampedCdr, cloudSummary, voxelSummary, parameterValue, finish, runMain } = require("./foxglove_client");
 
 async function main() {
   const [url, planText] = process.argv.slice(2);
@@ -93,12 +93,7 @@ async function main() {
   const last = client.messages("/cellworld/points");
   out.cloud_last = { ...cloudSummary(last[last.length - 1].message), logTime: last[last.length - 1].logTime.toString() };
   out.received_topics = [...new Set(client.received.map((r) => r.topic))].sort();
-  await client.close();
-  process.stdout.write(JSON.stringify(out, (k, v) => (typeof v === "bigint" ? Number(v) : v)) + "\n");
-  process.exit(0);
+  await finish(client, out, (k, v) => (typeof v === "bigint" ? Number(v) : v));
 }
 
-main().catch((err) => {
-  process.stderr.write(`scenario failed: ${err.stack || err}\n`);
-  process.exit(1);
-});
+runMain("scenario", main);

@@ -4,7 +4,7 @@
 // Prints {"stalled": true, "size": <bytes of one message>} once it has stopped reading.
 "use strict";
 
-const { FoxgloveClient } = require("./foxglove_client");
+const { FoxgloveClient, runMain } = require("./foxglove_client");
 
 async function main() {
   const [url, topic] = process.argv.slice(2);
@@ -20,7 +20,4 @@ async function main() {
   process.stdin.on("end", () => process.exit(0));
 }
 
-main().catch((err) => {
-  process.stderr.write(`stall failed: ${err.stack || err}\n`);
-  process.exit(1);
-});
+runMain("stall", main);

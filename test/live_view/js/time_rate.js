@@ -3,7 +3,7 @@
 // Prints {"window_ms": ..., "times": ["ns", ...]} (the simulation times, in arrival order).
 "use strict";
 
-const { FoxgloveClient } = require("./foxglove_client");
+const { FoxgloveClient, finish, runMain } = require("./foxglove_client");
 
 async function main() {
   const [url, windowText] = process.argv.slice(2);
@@ -14,12 +14,7 @@ async function main() {
   await new Promise((resolve) => setTimeout(resolve, windowMs));
   const end = Date.now();
   const times = client.times.filter((t, i) => client.timeArrivals[i] >= start && client.timeArrivals[i] < end);
-  await client.close();
-  process.stdout.write(JSON.stringify({ window_ms: end - start, times: times.map(String) }) + "\n");
-  process.exit(0);
+  await finish(client, { window_ms: end - start, times: times.map(String) });
 }
 
-main().catch((err) => {
-  process.stderr.write(`time_rate failed: ${err.stack || err}\n`);
-  process.exit(1);
-});
+runMain("time_rate", main);
