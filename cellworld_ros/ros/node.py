@@ -163,11 +163,15 @@ class CellworldNode(Node):
                 fn(*args)
             except Exception as exc:  # noqa: BLE001 - a fault stops its part, not the node
                 if self.context.ok():
-                    if part == STEPPING:
-                        self.paused = True
-                    self.faults.report(part, exc)
+                    self._fault(part, exc)
         tick.__name__ = fn.__name__
         return tick
+
+    def _fault(self, part: str, exc: Exception) -> None:
+        """``part`` failed: report it once; a fault in stepping pauses the node."""
+        if part == STEPPING:
+            self.paused = True
+        self.faults.report(part, exc)
 
     def _service(self, fn):
         """A service callback: an unexpected error refuses the request with its reason."""
@@ -187,8 +191,7 @@ class CellworldNode(Node):
         """On the loader's thread: the step kernel is in, and stepping starts (or it failed
         to load: a stepping fault)."""
         if error is not None:
-            self.paused = True
-            self.faults.report(STEPPING, error)
+            self._fault(STEPPING, error)
             return
         self.get_logger().info(f"step kernel loaded in {seconds:.1f} s; stepping")
         if layer != "omp":
