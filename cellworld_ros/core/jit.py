@@ -12,6 +12,8 @@ directory are fixed before numba reads its configuration:
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
@@ -40,3 +42,23 @@ def set_threads(count: int) -> None:
 def threading_layer() -> str:
     """The threading layer numba loaded (valid after the first parallel call)."""
     return numba.threading_layer()
+
+
+#: Below this many cells a parallel pass over a grid runs on the calling thread alone: waking the
+#: pool's other threads costs milliseconds where idle vCPUs are descheduled (a 2-core VM packed a
+#: 1 M-voxel cloud in 5 ms on one thread and 11.7 ms on two), more than the pass itself.
+PARALLEL_MIN_CELLS = 4_000_000
+
+
+@contextmanager
+def threads_for(cells: int) -> Iterator[None]:
+    """Within the block, parallel kernels called from this thread use one thread for a grid of
+    fewer than :data:`PARALLEL_MIN_CELLS` cells (numba's thread count is per calling thread,
+    so a stepping thread beside it keeps its own)."""
+    before = numba.get_num_threads()
+    if cells < PARALLEL_MIN_CELLS:
+        numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)

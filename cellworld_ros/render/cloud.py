@@ -7,10 +7,12 @@ padding to a 4-byte boundary.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import prange
 
-from ..core.jit import jit_inline, jit_parallel
+from ..core.jit import jit_inline, jit_parallel, threads_for
 
 POINT_STEP = 20
 #: (name, byte offset, numpy dtype) of each field.
@@ -73,31 +75,59 @@ def rgb_as_float(colors: np.ndarray) -> np.ndarray:
     return ((c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).view(np.float32)
 
 
-def point_buffer(grid: np.ndarray, origin, voxel_size: float, colors: np.ndarray,
-                 mode: str = "all") -> tuple[np.ndarray, int]:
-    """The packed points of every non-vacuum voxel (``mode='surface'``: every exposed one;
-    ``auto``: all up to :data:`AUTO_ALL_MAX_VOXELS` voxels, else the exposed ones).
+class PointLayout(NamedTuple):
+    """Where each (x, y) column's points go in a packed buffer."""
+    starts: np.ndarray  # first point of each column, indexed ``i * ny + j``
+    count: int  # points in all
+    surface: bool  # whether only exposed voxels are sent
 
-    Returns the buffer (uint8, ``count * POINT_STEP`` bytes) and the point count.
-    """
+    @property
+    def nbytes(self) -> int:
+        return self.count * POINT_STEP
+
+
+def point_layout(grid: np.ndarray, mode: str = "all") -> PointLayout:
+    """Count the points of ``mode`` (every non-vacuum voxel; ``surface``: every exposed one;
+    ``auto``: all up to :data:`AUTO_ALL_MAX_VOXELS` voxels, else the exposed ones)."""
     if mode not in MODES:
         msg = f"unknown points mode {mode!r}; allowed: {', '.join(MODES)}"
         raise ValueError(msg)
     surface = mode == "surface"
     nx, ny, _ = grid.shape
     counts = np.empty(nx * ny, dtype=np.int64)
-    _count_rows(grid, surface, counts)
-    if mode == "auto" and counts.sum() > AUTO_ALL_MAX_VOXELS:
-        surface = True
+    with threads_for(grid.size):
         _count_rows(grid, surface, counts)
+        if mode == "auto" and counts.sum() > AUTO_ALL_MAX_VOXELS:
+            surface = True
+            _count_rows(grid, surface, counts)
     starts = np.zeros_like(counts)
     np.cumsum(counts[:-1], out=starts[1:])
-    total = int(counts.sum())
-    buffer = np.empty(total * POINT_STEP, dtype=np.uint8)
-    if total:
-        _fill_rows(grid, surface, starts, np.asarray(origin, np.float64), float(voxel_size),
-                   rgb_as_float(colors), buffer.view(np.float32), buffer)
-    return buffer, total
+    return PointLayout(starts, int(counts.sum()), surface)
+
+
+def write_points(grid: np.ndarray, layout: PointLayout, origin, voxel_size: float,
+                 colors: np.ndarray, out: np.ndarray) -> None:
+    """Pack the points of ``layout`` into ``out`` (uint8, ``layout.nbytes`` long, its start
+    4-byte aligned): a caller can leave room around them for a message's other fields."""
+    if out.dtype != np.uint8 or out.size != layout.nbytes or out.ctypes.data % 4:
+        msg = f"out must be {layout.nbytes} 4-byte-aligned uint8s, got {out.size} {out.dtype}"
+        raise ValueError(msg)
+    if layout.count:
+        with threads_for(grid.size):
+            _fill_rows(grid, layout.surface, layout.starts, np.asarray(origin, np.float64),
+                       float(voxel_size), rgb_as_float(colors), out.view(np.float32), out)
+
+
+def point_buffer(grid: np.ndarray, origin, voxel_size: float, colors: np.ndarray,
+                 mode: str = "all") -> tuple[np.ndarray, int]:
+    """The packed points of ``mode`` (see :func:`point_layout`) in a buffer of their own.
+
+    Returns the buffer (uint8, ``count * POINT_STEP`` bytes) and the point count.
+    """
+    layout = point_layout(grid, mode)
+    buffer = np.empty(layout.nbytes, dtype=np.uint8)
+    write_points(grid, layout, origin, voxel_size, colors, buffer)
+    return buffer, layout.count
 
 
 def decode_points(buffer: bytes | np.ndarray) -> np.ndarray:

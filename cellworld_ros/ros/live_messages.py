@@ -15,6 +15,8 @@ from pathlib import Path
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from .serialized import is_serialized
+
 
 def type_name(msg_type) -> str:
     """``sensor_msgs/msg/PointCloud2`` for the class ``sensor_msgs.msg.PointCloud2`` (a service
@@ -71,7 +73,7 @@ def stamp_ns(msg, serialized_type=None) -> int | None:
     a header has its stamp right after the 4-byte encapsulation header; a MarkerArray has its
     first marker's header after the array's length.
     """
-    if isinstance(msg, (bytes, bytearray, memoryview)):
+    if is_serialized(msg):
         fields = getattr(serialized_type, "get_fields_and_field_types", dict)()
         first = next(iter(fields.items()), (None, None))
         if first == ("header", "std_msgs/Header"):

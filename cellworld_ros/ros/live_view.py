@@ -44,6 +44,7 @@ from ..render import voxel_grid
 from . import priority
 from .executor_bridge import ExecutorBridge, ExecutorClosed
 from .live_messages import from_json, ros2msg_schema, stamp_ns, type_name
+from .serialized import as_bytes, is_serialized
 from .outputs import Outputs
 from .served_world import ServedWorld
 
@@ -259,9 +260,9 @@ class LiveView:
             self._time_sent_at = time.monotonic()
 
     def _log(self, mirror: _Mirror, msg, sink_id: int | None = None) -> None:
-        data = msg if isinstance(msg, (bytes, bytearray)) else serialize_message(msg)
+        data = as_bytes(msg) if is_serialized(msg) else serialize_message(msg)
         log_time = stamp_ns(msg, mirror.msg_type)
-        mirror.channel.log(bytes(data), log_time=log_time if log_time is not None
+        mirror.channel.log(data, log_time=log_time if log_time is not None
                            else self._now_ns(), sink_id=sink_id)
 
     def _now_ns(self) -> int:

@@ -32,29 +32,38 @@ def clock(step: int, step_period_s: float) -> Clock:
 
 
 def point_cloud(world: World, table: ElementTable, frame_id: str, step_period_s: float,
-                mode: str = "all") -> bytes:
-    """Every non-vacuum voxel (``surface``: every exposed one) as a serialized PointCloud2.
+                mode: str = "all") -> np.ndarray:
+    """Every non-vacuum voxel (``surface``: every exposed one) as a serialized PointCloud2, in
+    one uint8 buffer (publish it with :func:`serialized.publish`; ``bytes(...)`` for rclpy).
 
     Serialized here, not by rclpy: assigning 20 MB to ``PointCloud2.data`` and converting it
-    costs about 30 ms. The message is serialized with a 4-byte placeholder for ``data``, which
-    is then replaced by the packed points (a uint8 sequence needs no alignment).
+    costs about 30 ms. The message is serialized with a 4-byte placeholder for ``data``; the
+    buffer is that message with the placeholder's room grown to the points, which are packed
+    straight into it (a uint8 sequence needs no alignment; its start falls on 4 bytes anyway,
+    after its uint32 length).
     """
-    buffer, count = cloud.point_buffer(world.grid, world.origin, world.voxel_size, table.colors,
-                                       mode)
+    layout = cloud.point_layout(world.grid, mode)
     msg = PointCloud2()
     msg.header = Header(stamp=sim_time(world.step, step_period_s), frame_id=frame_id)
-    msg.height, msg.width = 1, count
+    msg.height, msg.width = 1, layout.count
     msg.fields = [PointField(name=name, offset=offset, datatype=_POINT_FIELD_TYPES[dtype], count=1)
                   for name, offset, dtype in cloud.FIELDS]
     msg.is_bigendian = False
     msg.point_step = cloud.POINT_STEP
-    msg.row_step = cloud.POINT_STEP * count
+    msg.row_step = cloud.POINT_STEP * layout.count
     msg.data = _DATA_PLACEHOLDER
     msg.is_dense = True
     template = serialize_message(msg)
     at = template.rindex(struct.pack("<I", len(_DATA_PLACEHOLDER)) + _DATA_PLACEHOLDER)
-    return b"".join([template[:at], struct.pack("<I", buffer.size), buffer,
-                     template[at + 4 + len(_DATA_PLACEHOLDER):]])
+    head, tail = template[:at], template[at + 4 + len(_DATA_PLACEHOLDER):]
+    points_at = len(head) + 4
+    out = np.empty(points_at + layout.nbytes + len(tail), np.uint8)
+    out[:len(head)] = np.frombuffer(head, np.uint8)
+    out[len(head):points_at] = np.frombuffer(struct.pack("<I", layout.nbytes), np.uint8)
+    cloud.write_points(world.grid, layout, world.origin, world.voxel_size, table.colors,
+                       out[points_at:points_at + layout.nbytes])
+    out[points_at + layout.nbytes:] = np.frombuffer(tail, np.uint8)
+    return out
 
 
 _DATA_PLACEHOLDER = b"\xc3\x11\x7e\x5a"

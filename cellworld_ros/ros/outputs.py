@@ -12,7 +12,9 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
-#: ``listener(topic, msg_type, message)``: ``message`` is a message or its serialized bytes.
+from . import serialized
+
+#: ``listener(topic, msg_type, message)``: ``message`` is a message or a serialized one.
 Listener = Callable[[str, type, object], None]
 #: ``audience(topic)``: how many subscribers a mirror has for ``topic`` (outside ROS).
 Audience = Callable[[str], int]
@@ -53,9 +55,9 @@ class Outputs:
             self._audiences.append(audience)
 
     def publish(self, key: str, message) -> None:
-        """Publish a message, or its serialized bytes, on ``key``."""
+        """Publish a message, or a serialized one (bytes or a uint8 buffer), on ``key``."""
         publisher = self._publishers[key]
-        publisher.publish(message)
+        serialized.publish(publisher, message)
         with self._lock:
             self._counts[publisher.topic_name] += 1
         for listener in self._listeners:

@@ -467,7 +467,7 @@ def cloud_row() -> dict:
     import rclpy
     from sensor_msgs.msg import PointCloud2
 
-    from ..ros import messages
+    from ..ros import messages, serialized
     from ..ros.node import LATCHED
     progress("PointCloud2 of 1M voxels, built and published")
     from ..ros.allocator import keep_large_buffers
@@ -490,7 +490,7 @@ def cloud_row() -> dict:
     times, sent = [], []
     for _ in range(20):
         start = time.perf_counter()
-        publisher.publish(messages.point_cloud(world, table, "world", 0.05))
+        serialized.publish(publisher, messages.point_cloud(world, table, "world", 0.05))
         times.append(time.perf_counter() - start)
         sent.append(time.time())  # handed to DDS; the sink stamps its arrival on the same clock
         time.sleep(0.2)
