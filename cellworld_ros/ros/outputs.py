@@ -10,6 +10,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 
 from . import serialized
@@ -31,7 +32,14 @@ class Outputs:
         self._lock = threading.Lock()  # views publish from their own thread
 
     def add(self, key: str, msg_type: type, topic: str, qos, **kwargs):
-        """Create the publisher ``key`` (``kwargs`` go to ``create_publisher``)."""
+        """Create the publisher ``key`` (``kwargs`` go to ``create_publisher``).
+
+        Without QoS-event handlers: rclpy's defaults (a warning on an incompatible subscriber)
+        are two waitables per publisher, which the executor adds to its wait set on every
+        wake, before each request is served. A subscriber with incompatible QoS still hears of
+        it from its own side (rclpy, rclcpp and RViz warn there).
+        """
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
         publisher = self._node.create_publisher(msg_type, topic, qos, **kwargs)
         self._publishers[key] = publisher
         self._types[key] = msg_type

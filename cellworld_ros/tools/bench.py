@@ -633,7 +633,10 @@ TARGETS = {
     ("service", 128, "island_100hz_load", 2): "<= 5 % slower",
     ("soak", 128, "island_4_editors", 2): "ratio >= 0.9, memory within 5 %",
     ("soak", 128, "island_cloud_subscriber", 2): "growth < 2 %",
-    **{("live_view", 128, f"island_step_rate_{case}", 2): "<= 5 % slower"
+    # the node's pace: a client must leave it; flat out, the views' CPU is CPU the steps lack
+    **{("live_view", 128, f"island_step_rate_all_at_{pace}_hz", 2): "<= 5 % slower"
+       for pace in (20, 200)},
+    **{("live_view", 128, f"island_step_rate_{case}", 2): "report (flat out)"
        for case in ("all", "layout", "all_client_niced")},
 }
 #: Figure keys, in the order a row's main figure is picked; units as the table writes them.
@@ -678,21 +681,23 @@ def write_readme_table(rows: list[dict]) -> None:
     README.write_text(f"{head}{TABLE_START}\n{table_markdown(rows)}\n{TABLE_END}{tail}")
 
 
+#: The benchmark groups, in the order they run and their rows are kept.
+GROUP_ORDER = ("step", "settled", "large", "startup", "node", "soak", "camera", "record",
+               "live_view")
+
+
 def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog="cellworld_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes only (a smoke run)")
-    parser.add_argument("--only", choices=["step", "settled", "large", "startup", "node", "soak", "camera", "record",
-                 "live_view"],
-                        action="append",
+    parser.add_argument("--only", choices=GROUP_ORDER, action="append",
                         help="run only these groups (repeatable)")
     parser.add_argument("--output", type=Path, default=RESULTS)
     parser.add_argument("--no-readme", action="store_true", help="do not rewrite README's table")
     parser.add_argument("--table-only", action="store_true",
                         help="only rewrite README's table from the results file")
     args = parser.parse_args(remove_ros_args(argv if argv is not None else sys.argv)[1:])
-    order = ["step", "settled", "large", "startup", "node", "soak", "camera", "record",
-                 "live_view"]
+    order = list(GROUP_ORDER)
     if args.table_only:
         write_readme_table(json.loads(args.output.read_text()))
         return 0

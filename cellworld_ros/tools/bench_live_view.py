@@ -182,17 +182,43 @@ LAYOUT_TOPICS = ["/cellworld/points", "/cellworld/camera_frames", "/diagnostics"
 STEP_CASES = (("every channel", "all", "*", 0),
               ("the layout's channels", "layout", None, 0),
               ("every channel, client at niceness 10", "all_client_niced", "*", 10))
+#: Node paces of the paced rows (steps/s): the default, and ten times it. A client on every
+#: channel there must leave the node its pace; flat out, its views share the cores with steps.
+PACES_HZ = (20.0, 200.0)
+FLAT_OUT_HZ = 5000.0
 
 
 def step_rows(record, progress, rounds: int = 6) -> list[dict]:
-    """Rounds of the step rate without a client and with one in each of STEP_CASES,
-    alternating (the machine is shared: one window says little); medians."""
-    from diagnostic_msgs.msg import DiagnosticArray
+    """The node's step rate with a client and without, in rounds, alternating (the machine is
+    shared: one window says little); medians. Flat out with each of STEP_CASES, and at each of
+    PACES_HZ with a client on every channel."""
     progress("live view: node step rate with a client (every channel; the layout's) and without")
+    rows = []
+    for pace, cases in ((FLAT_OUT_HZ, STEP_CASES),
+                        *((pace, STEP_CASES[:1]) for pace in PACES_HZ)):
+        rates = _step_rates(pace, cases, rounds)
+        idle = statistics.median(rates["none"])
+        for case, suffix, _, _ in cases:
+            busy = statistics.median(rates[case])
+            flat_out = pace == FLAT_OUT_HZ
+            rows.append(record(
+                "live_view", 128, "island_step_rate_" + suffix + (
+                    "" if flat_out else f"_at_{pace:.0f}_hz"), 2,
+                steps_per_s=round(busy, 1), without_client_steps_per_s=round(idle, 1),
+                slowdown_percent=round(100 * (1 - busy / idle), 1),
+                what=f"live node stepping {'as fast as it can' if flat_out else f'at {pace:.0f} Hz'}"
+                     f": median of {len(rates[case])} 3 s windows with a Foxglove client "
+                     f"(Node.js, on this machine) on {case} against {len(rates['none'])} "
+                     f"without, alternating"))
+    return rows
+
+
+def _step_rates(pace: float, cases, rounds: int) -> dict[str, list[float]]:
+    from diagnostic_msgs.msg import DiagnosticArray
     port = free_port()
-    rates = {"none": [], **{case: [] for case, _, _, _ in STEP_CASES}}
+    rates = {"none": [], **{case: [] for case, _, _, _ in cases}}
     with Client("cellworld_bench_live") as ros, NodeProcess(
-            {"scene": "island", "step_rate_hz": 5000.0, "live_view_port": port}):
+            {"scene": "island", "step_rate_hz": pace, "live_view_port": port}):
         diag = ros.collect("/diagnostics", DiagnosticArray, qos=10)
 
         def window() -> list[float]:
@@ -200,23 +226,11 @@ def step_rows(record, progress, rounds: int = 6) -> list[dict]:
             return [ros.step_rate(diag, 3.0)]
         for _ in range(rounds):
             rates["none"] += window()
-            for case, _, topics, niceness in STEP_CASES:
+            for case, _, topics, niceness in cases:
                 clients = _Clients(port, topics or LAYOUT_TOPICS, 1, niceness)
                 rates[case] += window()
                 clients.finish()
-    idle = statistics.median(rates["none"])
-    rows = []
-    for case, suffix, _, _ in STEP_CASES:
-        busy = statistics.median(rates[case])
-        rows.append(record(
-            "live_view", 128, "island_step_rate_" + suffix, 2, steps_per_s=round(busy, 1),
-            without_client_steps_per_s=round(idle, 1),
-            slowdown_percent=round(100 * (1 - busy / idle), 1),
-            what=f"live node stepping as fast as it can: median of {len(rates[case])} 3 s "
-                 f"windows with a Foxglove client (Node.js, on this machine) on {case} "
-                 f"against {len(rates['none'])} without, alternating (target: no more than "
-                 f"5 % slower)"))
-    return rows
+    return rates
 
 
 def live_view_rows(record, progress, quick: bool) -> list[dict]:

@@ -140,7 +140,7 @@ class Client:
         # without rclpy's handlers, Ctrl-C is Python's KeyboardInterrupt and SIGTERM the caller's
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.ALL
                    if signal_handlers else SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = False
