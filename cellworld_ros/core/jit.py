@@ -35,7 +35,8 @@ jit_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="nu
 
 
 def set_threads(count: int) -> None:
-    """Use ``count`` threads for parallel kernels (at most the number numba started with)."""
+    """Use ``count`` threads for parallel kernels called from this thread (numba keeps the
+    count per calling thread; at most the number numba started with)."""
     numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
 
 

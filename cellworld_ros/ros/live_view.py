@@ -234,10 +234,12 @@ class LiveView:
         if topic in NOT_MIRRORED:
             return
         mirror = self._mirror(topic, msg_type)
+        if mirror.channel.has_sinks():
+            if is_serialized(message):  # the SDK takes bytes: one copy, for every client
+                message = as_bytes(message)
+            self._log(mirror, message)
         if mirror.latched:
             mirror.last = message
-        if mirror.channel.has_sinks():
-            self._log(mirror, message)
         camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
         if camera:
             self._camera_moved(camera["name"], message)
@@ -295,6 +297,8 @@ class LiveView:
             return
         mirror = self._mirrors.get(channel_id)
         if mirror is not None and mirror.last is not None:
+            if is_serialized(mirror.last):
+                mirror.last = as_bytes(mirror.last)  # once, for this client and the next
             self._log(mirror, mirror.last, sink_id=client_id)
 
     # -- the world as a voxel grid, the camera frames ----------------------------------------

@@ -81,11 +81,12 @@ class CellworldNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("cellworld", **kwargs)
         self.config = parameters.declare(self)
-        set_threads(self.config.threads or os.cpu_count() or 1)
+        threads = self.config.threads or os.cpu_count() or 1
+        set_threads(threads)  # numba's count is per thread: the view thread sets its own
         self.served = ServedWorld(self.config)
         self.paused = self.config.start_paused
         self.faults = Faults(self.get_logger().error)
-        self.views = ViewThread(self.faults, alive=lambda: self.context.ok())
+        self.views = ViewThread(self.faults, alive=lambda: self.context.ok(), threads=threads)
         self._published = {"points": -1, "markers": -1}  # world version each view last showed
         self._marker_cap = MarkerCap()
         self._view_copy = WorldCopy()  # what view jobs build from, off the world's lock
@@ -244,7 +245,7 @@ class CellworldNode(Node):
         if self.paused or not self._kernel.ready.is_set():
             self._schedule.restart()
             return
-        for _ in range(self._schedule.steps_due()):
+        for _ in range(self._schedule.steps_due(self.served.last_step_s())):
             self.served.step(1)
             self._publish_clock()
 

@@ -34,12 +34,15 @@ class Outputs:
     def add(self, key: str, msg_type: type, topic: str, qos, **kwargs):
         """Create the publisher ``key`` (``kwargs`` go to ``create_publisher``).
 
-        Without QoS-event handlers: rclpy's defaults (a warning on an incompatible subscriber)
-        are two waitables per publisher, which the executor adds to its wait set on every
-        wake, before each request is served. A subscriber with incompatible QoS still hears of
-        it from its own side (rclpy, rclcpp and RViz warn there).
+        Without QoS-event handlers, unless its QoS may be overridden (the cameras'): rclpy's
+        defaults (a warning on an incompatible subscriber) are two waitables per publisher,
+        which the executor adds to its wait set on every wake, before each request is served.
+        A subscriber with incompatible QoS still hears of it from its own side (rclpy, rclcpp
+        and RViz warn there).
         """
-        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        if "qos_overriding_options" not in kwargs:  # a user may set its QoS: keep the warning
+            kwargs.setdefault("event_callbacks",
+                              PublisherEventCallbacks(use_default_callbacks=False))
         publisher = self._node.create_publisher(msg_type, topic, qos, **kwargs)
         self._publishers[key] = publisher
         self._types[key] = msg_type

@@ -15,6 +15,7 @@ import ctypes
 import threading
 
 import numpy as np
+from rclpy._rclpy_pybind11 import RCLError
 
 #: Types that hold a message already serialized (CDR with its encapsulation header).
 SERIALIZED_TYPES = (bytes, bytearray, memoryview, np.ndarray)
@@ -64,28 +65,42 @@ def _rcl_publish_function():
 
 def publish(publisher, msg) -> None:
     """Publish a message object, or a serialized one (see :data:`SERIALIZED_TYPES`), on an
-    rclpy publisher. A contiguous buffer is handed to rcl without a copy."""
+    rclpy publisher. A C-contiguous buffer other than ``bytes`` is handed to rcl without a copy;
+    ``bytes`` and anything else go through rclpy's own ``publish`` (so does a subclass's
+    override of it: none is used here). A failure raises rclpy's ``RCLError`` with rcl's
+    message, as rclpy's own path does."""
     if not is_serialized(msg) or isinstance(msg, bytes):
         publisher.publish(msg)
         return
-    view = np.frombuffer(msg, np.uint8) if not isinstance(msg, np.ndarray) else msg
     function = _rcl_publish_function()
     handle = publisher.handle
-    if function is None or not view.flags.c_contiguous or not hasattr(handle, "pointer"):
-        publisher.publish(as_bytes(view))
+    contiguous = msg.flags.c_contiguous if isinstance(msg, np.ndarray) else \
+        memoryview(msg).c_contiguous
+    if function is None or not contiguous or not hasattr(handle, "pointer"):
+        publisher.publish(as_bytes(msg))
         return
+    view = msg if isinstance(msg, np.ndarray) else np.frombuffer(msg, np.uint8)
     message = _SerializedMessage(view.ctypes.data, view.nbytes, view.nbytes)
+    topic = publisher.topic_name
     with handle:  # keeps the publisher alive for the call
         ret = function(handle.pointer, ctypes.byref(message), None)
     if ret != 0:
-        _reset_rcl_error()
-        msg = f"publishing on {publisher.topic_name} failed (rcl error {ret})"
-        raise RuntimeError(msg)
+        error = f"publishing on {topic} failed: {_take_rcl_error()} (rcl error {ret})"
+        raise RCLError(error)
 
 
-def _reset_rcl_error() -> None:
-    """Clear the error rcl left behind (rcl_reset_error is rcutils_reset_error)."""
+class _ErrorString(ctypes.Structure):  # rcutils_error_string_t
+    _fields_ = [("str", ctypes.c_char * 1024)]  # RCUTILS_ERROR_MESSAGE_MAX_LENGTH
+
+
+def _take_rcl_error() -> str:
+    """The error rcl left behind (rcl_get_error_string, rcl_reset_error: rcutils' own), and
+    clear it, as rclpy does after a failed call."""
     try:
-        ctypes.CDLL("librcutils.so").rcutils_reset_error()
+        rcutils = ctypes.CDLL("librcutils.so")
+        rcutils.rcutils_get_error_string.restype = _ErrorString
+        text = rcutils.rcutils_get_error_string().str.decode(errors="replace")
+        rcutils.rcutils_reset_error()
     except (OSError, AttributeError):
-        pass
+        return "no error string"
+    return text

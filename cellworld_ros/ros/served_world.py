@@ -102,6 +102,11 @@ class ServedWorld:
                 after_each()
         return f"stepped={steps} step={self.state.step} state_hash={self.simulation.state_hash()}"
 
+    def last_step_s(self) -> float:
+        """How long the last step took (0 before the first)."""
+        times = self._step_times
+        return times[-1] if times else 0.0
+
     def rates(self) -> tuple[float, float]:
         """Achieved steps per second (over the last steps) and mean ms per step."""
         with self.lock:

@@ -14,17 +14,24 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from ..core import World
+from ..core import World, set_threads
 from . import priority
 from .faults import Faults
 
 
+def _view_thread_start(threads: int) -> None:
+    priority.lower()
+    if threads:
+        set_threads(threads)
+
+
 class ViewThread:
-    def __init__(self, faults: Faults, alive: Callable[[], bool]) -> None:
+    def __init__(self, faults: Faults, alive: Callable[[], bool], threads: int = 0) -> None:
+        """``threads``: the parallel kernels' threads on the view thread (0: numba's default)."""
         self._faults = faults
         self._alive = alive  # false while shutting down: a failed publish is no fault then
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cellworld_views",
-                                        initializer=priority.lower)
+                                        initializer=_view_thread_start, initargs=(threads,))
         self._jobs: dict[str, Future] = {}
 
     def may_run(self, view: str) -> bool:

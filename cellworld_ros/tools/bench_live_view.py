@@ -19,6 +19,8 @@ import subprocess
 import threading
 import time
 
+import numpy as np
+
 from .harness import ROOT, Client, NodeProcess, free_port
 
 JS = ROOT / "test" / "live_view" / "js"
@@ -94,14 +96,15 @@ def _in_process_view(size: int | None):
     return served, outputs, port, close
 
 
-def _stamped(cloud: bytes, nanoseconds: int) -> bytes:
-    """The cloud with its header stamp set (a PointCloud2's stamp follows the encapsulation)."""
-    data = bytearray(cloud)
+def _stamped(cloud: np.ndarray, nanoseconds: int) -> np.ndarray:
+    """The serialized cloud with its header stamp set (a PointCloud2's stamp follows the
+    encapsulation), still a buffer: it is published as the node publishes its clouds."""
+    data = cloud.copy()
     struct.pack_into("<iI", data, 4, nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
-    return bytes(data)
+    return data
 
 
-def _publish_frames(outputs, cloud: bytes, frames: int, wall_stamps: bool) -> float:
+def _publish_frames(outputs, cloud: np.ndarray, frames: int, wall_stamps: bool) -> float:
     """Publish ``frames`` clouds at RATE_HZ; the process CPU seconds it took."""
     start = time.process_time()
     for _ in range(frames):

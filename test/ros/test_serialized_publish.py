@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import PointCloud2
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Header
 
 from cellworld_ros.core import World, load_element_table
 from cellworld_ros.render import cloud
@@ -19,7 +21,9 @@ from cellworld_ros.ros.paths import config_dir
 # A subscriber in another process: prints each raw message it gets, in hex.
 _SUBSCRIBER = """
 import sys
-from sensor_msgs.msg import PointCloud2
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Header
 from cellworld_ros.tools.harness import Client
 from cellworld_ros.ros.node import LATCHED
 with Client("serialized_test_sink") as client:
@@ -55,7 +59,12 @@ def _island_cloud(step: int) -> np.ndarray:
                                 "world", 0.05)
 
 
-def test_a_buffer_published_without_a_copy_arrives_whole_in_another_process(publisher):
+def test_a_buffer_published_without_a_copy_arrives_whole_in_another_process(publisher,
+                                                                           monkeypatch):
+    assert serialized._rcl_publish_function() is not None  # rcl's own call is reachable
+    original = publisher.publish
+    through_rclpy = []
+    monkeypatch.setattr(publisher, "publish", lambda m: (through_rclpy.append(m), original(m)))
     buffers = [_island_cloud(step) for step in range(3)]
     # the same bytes by every path: a numpy buffer (rcl, no copy), bytes (rclpy), a
     # non-contiguous view (falls back to rclpy with a copy)
@@ -72,6 +81,8 @@ def test_a_buffer_published_without_a_copy_arrives_whole_in_another_process(publ
             # DDS pads a payload to 4 bytes; the message itself is what was sent
             assert received[:len(bytes(sent))] == bytes(sent)
             assert len(received) - len(bytes(sent)) < 4
+        # only the bytes and the strided view went through rclpy: the buffer went to rcl
+        assert [type(m) for m in through_rclpy] == [bytes, bytes]
     finally:
         sink.kill()
         sink.wait()
@@ -81,18 +92,27 @@ def test_the_built_cloud_is_the_message_rclpy_would_serialize():
     table = load_element_table(config_dir() / "elements.yaml")
     world = _island(2)
     msg = deserialize_message(bytes(_island_cloud(2)), PointCloud2)
-    points = cloud.decode_points(bytes(msg.data))
-    assert msg.width == len(points) == 24 * 20 * 3 + 4 * 3 * 4
-    assert msg.row_step == msg.width * cloud.POINT_STEP == len(msg.data)
-    assert msg.header.stamp.nanosec == 100_000_000 and msg.header.frame_id == "world"
-    assert set(points["element"]) == {table.id_of("stone"), table.id_of("sand")}
-    assert deserialize_message(serialize_message(msg), PointCloud2) == msg
-    expected, _ = cloud.point_buffer(world.grid, world.origin, world.voxel_size, table.colors)
-    assert bytes(msg.data) == expected.tobytes()
+    points, _ = cloud.point_buffer(world.grid, world.origin, world.voxel_size, table.colors)
+    count = 24 * 20 * 3 + 4 * 3 * 4
+    expected = PointCloud2(
+        header=Header(stamp=Time(sec=0, nanosec=100_000_000), frame_id="world"),
+        height=1, width=count, is_bigendian=False, point_step=20, row_step=20 * count,
+        is_dense=True, data=points.tobytes(),
+        fields=[PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+                PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+                PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+                PointField(name="rgb", offset=12, datatype=PointField.FLOAT32, count=1),
+                PointField(name="element", offset=16, datatype=PointField.UINT8, count=1)])
+    # field by field (the bytes differ only in CDR's alignment padding, which Fast CDR leaves
+    # as it finds it)
+    assert msg == expected
+    assert set(cloud.decode_points(bytes(msg.data))["element"]) == {
+        table.id_of("stone"), table.id_of("sand")}
+    assert len(bytes(_island_cloud(2))) == len(serialize_message(expected))
 
 
 def test_a_destroyed_publisher_refuses_a_buffer_with_an_error(publisher):
     buffer = _island_cloud(0)
     publisher.destroy()
-    with pytest.raises(Exception, match="(?i)destr"):
+    with pytest.raises(Exception, match="(?i)destr"):  # rclpy's InvalidHandle
         serialized.publish(publisher, buffer)

@@ -50,3 +50,16 @@ def test_restart_forgets_what_was_owed():
     schedule.restart()  # e.g. the node was paused
     clock.now += 0.005
     assert schedule.steps_due() == 1
+
+
+def test_steps_slower_than_the_rate_never_make_a_tick_take_owed_steps():
+    clock = Clock()
+    # flat out: a step takes 0.5 ms, two and a half periods (fewer than MAX_STEPS_PER_TICK)
+    schedule = StepSchedule(5000.0, clock)
+    steps, t = [], 0.0
+    for _ in range(20):
+        clock.now = 100.0 + t
+        n = schedule.steps_due(step_s=0.0005)
+        steps.append(n)
+        t += n * 0.0005 + 0.00005  # the tick's steps, then the executor's turn
+    assert steps == [1] * 20  # without the step time: 1, 1, 3, 1, 2, ... (owed steps)
