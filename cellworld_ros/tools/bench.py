@@ -335,7 +335,6 @@ def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
-    from std_srvs.srv import Trigger
 
     from .harness import Client, NodeProcess
     rows = []
@@ -381,20 +380,11 @@ def node_rows(quick: bool) -> list[dict]:
             with NodeProcess({"scene": "island", "step_rate_hz": configured,
                               "points_rate_hz": 1.0}):
                 diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
-                idle = diag_rate(diag, 3.0)
-                stop = threading.Event()
-
-                def load_100hz() -> None:
-                    while not stop.is_set():
-                        client.call("/cellworld/list_worlds", Trigger)
-                        time.sleep(0.01)
-                caller = threading.Thread(target=load_100hz)
-                caller.start()
-                try:
-                    loaded = diag_rate(diag, 3.0)
-                finally:
-                    stop.set()
-                    caller.join()
+                idle_rates, loaded_rates = [], []
+                for _ in range(3):  # alternating: a settling island steps faster as it goes
+                    idle_rates.append(diag_rate(diag, 1.0))
+                    loaded_rates.append(_with_calls_at_100_hz(client, lambda: diag_rate(diag, 1.0)))
+                idle, loaded = statistics.median(idle_rates), statistics.median(loaded_rates)
             label = "as fast as it can" if configured > 1000 else f"at {configured:.0f} Hz"
             if configured > 1000:
                 rows.append(record("step", 128, "island_node", 2, steps_per_s=round(idle, 1),
@@ -404,7 +394,8 @@ def node_rows(quick: bool) -> list[dict]:
                                steps_per_s=round(loaded, 1), idle_steps_per_s=round(idle, 1),
                                slowdown_percent=round(100 * (1 - loaded / idle), 1),
                                what=f"step rate while a client calls a service at 100 Hz, "
-                                    f"node stepping {label}"))
+                                    f"node stepping {label}: medians of three 5 s windows "
+                                    f"with the calls and three without, alternating"))
 
         # spawn round trips, paused and stepping, on each executor the node offers
         for executor in ("single_threaded", "events"):
@@ -460,6 +451,24 @@ with Client("cloud_bench_sink") as sink:
     time.sleep(1.0)
     print(json.dumps(received), flush=True)
 """
+
+
+def _with_calls_at_100_hz(client, measure):
+    """``measure()``'s result while another thread calls ``list_worlds`` 100 times a second."""
+    from std_srvs.srv import Trigger
+    stop = threading.Event()
+
+    def calls() -> None:
+        while not stop.is_set():
+            client.call("/cellworld/list_worlds", Trigger)
+            time.sleep(0.01)
+    caller = threading.Thread(target=calls)
+    caller.start()
+    try:
+        return measure()
+    finally:
+        stop.set()
+        caller.join()
 
 
 def cloud_row() -> dict:
