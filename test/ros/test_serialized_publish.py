@@ -106,8 +106,15 @@ def test_the_built_cloud_is_the_message_rclpy_would_serialize():
     # field by field (the bytes differ only in CDR's alignment padding, which Fast CDR leaves
     # as it finds it)
     assert msg == expected
-    assert set(cloud.decode_points(bytes(msg.data))["element"]) == {
-        table.id_of("stone"), table.id_of("sand")}
+    # the points themselves, against the grid: every voxel in C order, at its centre, with its
+    # element and zeroed padding
+    decoded = cloud.decode_points(bytes(msg.data))
+    i, j, k = np.nonzero(world.grid)
+    assert (decoded["element"] == world.grid[i, j, k]).all()
+    assert np.allclose(decoded["z"], (k + 0.5) * world.voxel_size)
+    assert np.allclose(decoded["x"], (i + 0.5) * world.voxel_size)
+    padding = np.frombuffer(bytes(msg.data), np.uint8).reshape(-1, cloud.POINT_STEP)[:, 17:]
+    assert not padding.any()
     assert len(bytes(_island_cloud(2))) == len(serialize_message(expected))
 
 
