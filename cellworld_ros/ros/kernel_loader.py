@@ -1,9 +1,10 @@
 """The step kernel, loaded on a thread of its own while the node already serves its world.
 
 Compiling the kernel is most of a first start (a minute or two on two cores; later starts
-load it from numba's cache in about a second). The node publishes its world and answers services first and
-steps once the kernel is in: a user sees the world at once. A call that needs the kernel
-before then (``~/step_simulation``) waits for it: numba compiles a kernel once, whoever asks.
+load it from numba's cache in about a second). The node publishes its world and answers
+services first and steps once the kernel is in: a user sees the world at once. A call that
+needs the kernel before then (``~/step_simulation``) waits for it: numba compiles a kernel
+once, whoever asks.
 """
 
 from __future__ import annotations
