@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from .errors import CliError
+from .stopping import sleep_unless
 
 def register(commands) -> None:
     play = commands.add_parser(
@@ -72,7 +73,7 @@ def _run(args) -> int:
         publishers = {name: client.node.create_publisher(
             message_class(topics[name].msgtype), name, _profile(topics[name].qos))
             for name in wanted}
-        stop.wait(args.delay)
+        sleep_unless(stop, args.delay)
         wall0 = bag0 = None
         for topic, _, stamp, data in bagio.messages(reader, wanted):
             if stop.is_set():
@@ -81,16 +82,16 @@ def _run(args) -> int:
             if wall0 is None:
                 wall0, bag0 = time.monotonic(), paced
             wait = wall0 + (paced - bag0) / 1e9 / args.rate - time.monotonic()
-            if wait > 0 and stop.wait(wait):
+            if wait > 0 and sleep_unless(stop, wait):
                 break
             publishers[topic].publish(data)
             played += 1
         print(f"played {played} messages on {len(wanted)} topics", flush=True)
         if args.hold and not stop.is_set():
             print("holding the latched topics; Ctrl-C to end", file=sys.stderr, flush=True)
-            stop.wait()
+            sleep_unless(stop)
         else:
-            stop.wait(1.0)  # reliable messages in flight reach their subscribers
+            sleep_unless(stop, 1.0)  # reliable messages in flight reach their subscribers
     except KeyboardInterrupt:
         print(f"played {played} messages on {len(wanted)} topics (interrupted)", flush=True)
     finally:

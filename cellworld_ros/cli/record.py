@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .errors import CliError
 from .node_client import NodeClient, node_options, where_looked
+from .stopping import sleep_unless
 
 #: Topics every node has; not the node's own, so not recorded by default.
 STANDARD_TOPICS = ("/parameter_events", "/rosout")
@@ -224,7 +225,7 @@ def _wait(stop: threading.Event, recorder: Recorder, args) -> None:
     tty = sys.stderr.isatty()
     shown = discovered = time.monotonic()
     while not stop.is_set() and (end is None or time.monotonic() < end):
-        stop.wait(PROGRESS_PERIOD_S)
+        sleep_unless(stop, PROGRESS_PERIOD_S)
         if not args.topics and time.monotonic() - discovered >= DISCOVERY_PERIOD_S:
             discovered = time.monotonic()
             for name in recorder.discover():
