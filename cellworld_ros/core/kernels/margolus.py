@@ -62,7 +62,8 @@ PATH_SLOTS = 8
 MATTER, FALLS_FIRST = 1, 2
 #: Classes of a block's column (``KernelTables.column_class``): its top voxel falls straight into
 #: the vacuum below (a fall needs no random bits); it may take part in anything else (the block
-#: goes the slow way). 0: empty, or a voxel at the bottom that cannot act from there.
+#: goes the slow way). 0: empty (vacuum or walls), or a voxel at the bottom that cannot act from
+#: there.
 #: (Bits 0 and 4, so that four columns' classes pack into one byte: see _word_classes.)
 COLUMN_FALLS, COLUMN_SLOW = 1, 0x10
 _BOTTOM = 0x0F  # the bottom layer's cells in a mask of a block's eight
@@ -104,9 +105,13 @@ def kernel_tables(table: ElementTable) -> KernelTables:
             if not rules.BY_NAME[name].top_only:
                 reach_bottom[e.id] |= rules.reach(rules.BY_NAME[name])
     column_class = np.full(1 << 16, COLUMN_SLOW, dtype=np.uint8)
+    # a wall cell (outside the box) holds no matter, never acts and is never a target: in a
+    # column it counts as vacuum that nothing falls into, so an edge block can take the fast way
+    no_matter = (0, table.wall)
     for bottom in range(table.size):
         for top in range(table.size):
-            if top == 0 and (bottom == 0 or (traits[bottom] & MATTER and not reach_bottom[bottom])):
+            if top in no_matter and (bottom in no_matter or (
+                    traits[bottom] & MATTER and not reach_bottom[bottom])):
                 column_class[bottom | top << 8] = 0
             elif bottom == 0 and traits[top] & FALLS_FIRST:
                 column_class[bottom | top << 8] = COLUMN_FALLS
