@@ -19,6 +19,7 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -654,10 +655,18 @@ FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb
 _NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
 
 
+def _measured_on(rows: list[dict]) -> str:
+    """Where and when the rows were measured: each host and its dates, most rows first."""
+    hosts: dict[str, set[str]] = {}
+    for r in rows or [{"machine": machine(), "date": ""}]:
+        m = r["machine"]
+        hosts.setdefault(f"{m['cores']} cores ({m['cpu']})", set()).add(r["date"])
+    named = sorted(hosts, key=lambda h: -sum(r["machine"]["cpu"] in h for r in rows))
+    return "; ".join(f"{host}, {', '.join(sorted(hosts[host]))}" for host in named)
+
+
 def table_markdown(rows: list[dict]) -> str:
-    m = rows[0]["machine"] if rows else machine()
-    lines = [f"Measured by `./dev bench` on {m['cores']} cores ({m['cpu']}), "
-             f"{rows[0]['date'] if rows else ''}; target from "
+    lines = [f"Measured by `./dev bench` on {_measured_on(rows)}; target from "
              f"[docs/performance.md](docs/performance.md) in brackets.", "",
              "| bench | size | scene | threads | figure | more |", "|---|---|---|---|---|---|"]
     for r in rows:
@@ -725,19 +734,46 @@ def main(argv: list[str] | None = None) -> int:
                "camera": lambda: ([] if args.quick else camera_node_rows())
                + camera_rows(64 if args.quick else 128, table),
                "live_view": lambda: _live_view_rows(args.quick)}
+    earlier = json.loads(args.output.read_text()) if args.output.exists() else []
+    done: list[str] = []
+    failed: list[str] = []
     for group in order:
-        if group in groups:
+        if group not in groups:
+            continue
+        try:
             rows += [{**row, "group": group} for row in runners[group]()]
-    if args.only and args.output.exists():  # a partial rerun replaces its groups' rows only
-        kept = [r for r in json.loads(args.output.read_text()) if r.get("group") not in groups]
-        rows = sorted(kept + rows, key=lambda r: order.index(r.get("group", "node")))
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps(rows, indent=1) + "\n")
+        except Exception:  # noqa: BLE001 - one group's failure must not lose the others' rows
+            progress(f"group {group} failed; its earlier rows are kept:\n{traceback.format_exc()}")
+            failed.append(group)
+            continue
+        done.append(group)
+        # written after every group, so that a run that fails or is stopped later keeps what it
+        # measured; the rows of groups not (yet) rerun stay as they were
+        rows_now = _merged(earlier, rows, done, order)
+        _write_results(args.output, rows_now)
+    rows = _merged(earlier, rows, done, order)
     progress(f"wrote {args.output}")
     if not args.no_readme and args.output == RESULTS:
         write_readme_table(rows)
     print(json.dumps(rows, indent=1))
+    if failed:
+        progress(f"failed: {', '.join(failed)}")
+        return 1
     return 0
+
+
+def _merged(earlier: list[dict], new: list[dict], done: list[str], order: list[str]) -> list[dict]:
+    """The new rows of the groups ``done``, and the earlier rows of every other group."""
+    kept = [r for r in earlier if r.get("group") not in done]
+    return sorted(kept + new, key=lambda r: order.index(r.get("group", "node")))
+
+
+def _write_results(path: Path, rows: list[dict]) -> None:
+    """Write the results file atomically (a stopped run never leaves half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(json.dumps(rows, indent=1) + "\n")
+    os.replace(partial, path)
 
 
 if __name__ == "__main__":
