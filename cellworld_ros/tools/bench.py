@@ -20,6 +20,7 @@ import tempfile
 import threading
 import time
 import traceback
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -655,14 +656,20 @@ FIGURES = {"steps_per_s": "steps/s", "frames_per_s": "frames/s", "ms": "ms", "mb
 _NOT_EXTRA = {"bench", "size", "scene", "threads", "machine", "date", "group"}
 
 
+def _host(row: dict) -> str:
+    m = row["machine"]
+    return f"{m['cores']} cores ({m['cpu']})"
+
+
 def _measured_on(rows: list[dict]) -> str:
-    """Where and when the rows were measured: each host and its dates, most rows first."""
-    hosts: dict[str, set[str]] = {}
-    for r in rows or [{"machine": machine(), "date": ""}]:
-        m = r["machine"]
-        hosts.setdefault(f"{m['cores']} cores ({m['cpu']})", set()).add(r["date"])
-    named = sorted(hosts, key=lambda h: -sum(r["machine"]["cpu"] in h for r in rows))
-    return "; ".join(f"{host}, {', '.join(sorted(hosts[host]))}" for host in named)
+    """Where and when the rows were measured: each host with its dates, most rows first."""
+    if not rows:
+        return _host({"machine": machine()})
+    dates: dict[str, set[str]] = {}
+    for r in rows:
+        dates.setdefault(_host(r), set()).add(r["date"])
+    return "; ".join(f"{host}, {', '.join(sorted(dates[host]))}"
+                     for host, _ in Counter(_host(r) for r in rows).most_common())
 
 
 def table_markdown(rows: list[dict]) -> str:
@@ -734,7 +741,7 @@ def main(argv: list[str] | None = None) -> int:
                "camera": lambda: ([] if args.quick else camera_node_rows())
                + camera_rows(64 if args.quick else 128, table),
                "live_view": lambda: _live_view_rows(args.quick)}
-    earlier = json.loads(args.output.read_text()) if args.output.exists() else []
+    earlier = _read_results(args.output)
     done: list[str] = []
     failed: list[str] = []
     for group in order:
@@ -752,20 +759,37 @@ def main(argv: list[str] | None = None) -> int:
         rows_now = _merged(earlier, rows, done, order)
         _write_results(args.output, rows_now)
     rows = _merged(earlier, rows, done, order)
-    progress(f"wrote {args.output}")
+    if done:
+        progress(f"wrote {args.output}")
+    if failed:  # the table is left as it was: it would mix in the failed groups' old rows
+        progress(f"failed: {', '.join(failed)} (the README table is unchanged; rewrite it with "
+                 "--table-only once they pass)")
+        return 1
     if not args.no_readme and args.output == RESULTS:
         write_readme_table(rows)
     print(json.dumps(rows, indent=1))
-    if failed:
-        progress(f"failed: {', '.join(failed)}")
-        return 1
     return 0
+
+
+def _read_results(path: Path) -> list[dict]:
+    """The rows of an earlier run, or none (with a warning) where the file cannot be read."""
+    if not path.exists():
+        return []
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        progress(f"ignoring {path}, which cannot be read ({exc}); its rows are not kept")
+        return []
 
 
 def _merged(earlier: list[dict], new: list[dict], done: list[str], order: list[str]) -> list[dict]:
     """The new rows of the groups ``done``, and the earlier rows of every other group."""
     kept = [r for r in earlier if r.get("group") not in done]
-    return sorted(kept + new, key=lambda r: order.index(r.get("group", "node")))
+
+    def place(row: dict) -> int:  # rows of a group this version does not have go last
+        group = row.get("group", "node")
+        return order.index(group) if group in order else len(order)
+    return sorted(kept + new, key=place)
 
 
 def _write_results(path: Path, rows: list[dict]) -> None:

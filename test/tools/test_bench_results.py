@@ -7,9 +7,17 @@ import pytest
 from cellworld_ros.tools import bench
 
 
-def _row(bench_name, group, cpu="Test CPU", date="2026-01-01", **figures):
+def _row(bench_name, group, cpu="Test CPU", cores=2, date="2026-01-01", **figures):
     return {"bench": bench_name, "size": 8, "scene": "s", "threads": 2, **figures,
-            "machine": {"cores": 2, "cpu": cpu, "python": "3.12"}, "date": date, "group": group}
+            "machine": {"cores": cores, "cpu": cpu, "python": "3.12"}, "date": date,
+            "group": group}
+
+
+def _measured(bench_name, **figures):
+    """A row as a group's runner returns it (main adds the group)."""
+    row = _row(bench_name, None, **figures)
+    del row["group"]
+    return row
 
 
 @pytest.fixture
@@ -17,13 +25,14 @@ def results(tmp_path):
     path = tmp_path / "results.json"
     path.write_text(json.dumps([_row("step", "step", steps_per_s=1.0, date="2000-01-01"),
                                 _row("step", "settled", steps_per_s=2.0, date="2000-01-01"),
-                                _row("cloud", "node", ms=3.0, date="2000-01-01")]))
+                                _row("cloud", "node", ms=3.0, date="2000-01-01"),
+                                _row("old", "a_group_since_removed", ms=4.0)]))
     return path
 
 
 def test_a_failing_group_keeps_the_other_groups_rows_and_exits_1(results, monkeypatch):
-    monkeypatch.setattr(bench, "step_rows", lambda sizes, table: [
-        {k: v for k, v in _row("step", "step", steps_per_s=10.0).items() if k != "group"}])
+    monkeypatch.setattr(bench, "step_rows", lambda sizes, table: [_measured("step",
+                                                                            steps_per_s=10.0)])
 
     def broken(size, table):
         raise RuntimeError("the scene would not settle")
@@ -36,12 +45,42 @@ def test_a_failing_group_keeps_the_other_groups_rows_and_exits_1(results, monkey
     assert by_group["step"]["steps_per_s"] == 10.0      # measured now
     assert by_group["settled"]["steps_per_s"] == 2.0    # the failed group's earlier row, kept
     assert by_group["node"]["ms"] == 3.0                # a group not asked for, untouched
-    assert not list(results.parent.glob("*.partial"))   # written atomically, nothing left over
+    assert by_group["a_group_since_removed"]["ms"] == 4.0
+    assert not list(results.parent.glob("*.partial"))   # written by rename, nothing left over
+
+
+def test_a_stopped_run_keeps_the_groups_it_finished(results, monkeypatch):
+    monkeypatch.setattr(bench, "step_rows", lambda sizes, table: [_measured("step",
+                                                                            steps_per_s=10.0)])
+
+    def stopped(size, table):
+        raise KeyboardInterrupt  # Ctrl-C during the second group
+    monkeypatch.setattr(bench, "settled_rows", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        bench.main(["cellworld_bench", "--only", "step", "--only", "settled",
+                    "--output", str(results), "--no-readme"])
+    by_group = {r["group"]: r for r in json.loads(results.read_text())}
+    assert by_group["step"]["steps_per_s"] == 10.0
+    assert by_group["settled"]["steps_per_s"] == 2.0
+
+
+def test_an_unreadable_results_file_does_not_stop_a_run(tmp_path, monkeypatch):
+    path = tmp_path / "results.json"
+    path.write_text('[{"bench": "step", "si')  # cut short
+    monkeypatch.setattr(bench, "step_rows", lambda sizes, table: [_measured("step",
+                                                                            steps_per_s=10.0)])
+    assert bench.main(["cellworld_bench", "--only", "step", "--output", str(path),
+                       "--no-readme"]) == 0
+    assert [r["steps_per_s"] for r in json.loads(path.read_text())] == [10.0]
 
 
 def test_the_table_names_every_host_and_date_its_rows_come_from():
-    rows = [_row("step", "step", cpu="Host A", date="2026-12-15", steps_per_s=1.0),
-            _row("step", "step", cpu="Host A", date="2026-12-15", steps_per_s=1.0),
-            _row("cloud", "node", cpu="Host B", date="2026-12-16", ms=3.0)]
+    rows = [_row("cloud", "node", cpu="AMD EPYC 7763", date="2026-12-16", ms=3.0),
+            _row("step", "step", cpu="AMD EPYC", date="2026-12-15", steps_per_s=1.0),
+            _row("step", "step", cpu="AMD EPYC", date="2026-12-14", steps_per_s=1.0),
+            _row("step", "step", cpu="AMD EPYC", cores=4, date="2026-12-13", steps_per_s=1.0),
+            _row("step", "step", cpu="AMD EPYC", cores=4, date="2026-12-13", steps_per_s=1.0),
+            _row("step", "step", cpu="AMD EPYC", cores=4, date="2026-12-13", steps_per_s=1.0)]
     first = bench.table_markdown(rows).splitlines()[0]
-    assert "2 cores (Host A), 2026-12-15; 2 cores (Host B), 2026-12-16" in first
+    assert ("on 4 cores (AMD EPYC), 2026-12-13; 2 cores (AMD EPYC), 2026-12-14, 2026-12-15; "
+            "2 cores (AMD EPYC 7763), 2026-12-16; target") in first
