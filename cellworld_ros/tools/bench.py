@@ -741,7 +741,9 @@ def main(argv: list[str] | None = None) -> int:
                "camera": lambda: ([] if args.quick else camera_node_rows())
                + camera_rows(64 if args.quick else 128, table),
                "live_view": lambda: _live_view_rows(args.quick)}
-    earlier = _read_results(args.output)
+    # a partial rerun keeps the other groups' rows; a full run keeps only those of groups that
+    # fail in it (rows of groups this version no longer has are dropped, as before)
+    earlier = [r for r in _read_results(args.output) if args.only or r.get("group") in order]
     done: list[str] = []
     failed: list[str] = []
     for group in order:
@@ -756,8 +758,7 @@ def main(argv: list[str] | None = None) -> int:
         done.append(group)
         # written after every group, so that a run that fails or is stopped later keeps what it
         # measured; the rows of groups not (yet) rerun stay as they were
-        rows_now = _merged(earlier, rows, done, order)
-        _write_results(args.output, rows_now)
+        _write_results(args.output, _merged(earlier, rows, done, order))
     rows = _merged(earlier, rows, done, order)
     if done:
         progress(f"wrote {args.output}")

@@ -84,3 +84,16 @@ def test_the_table_names_every_host_and_date_its_rows_come_from():
     first = bench.table_markdown(rows).splitlines()[0]
     assert ("on 4 cores (AMD EPYC), 2026-12-13; 2 cores (AMD EPYC), 2026-12-14, 2026-12-15; "
             "2 cores (AMD EPYC 7763), 2026-12-16; target") in first
+
+
+def test_a_full_run_drops_rows_of_groups_it_no_longer_has(results, monkeypatch):
+    for name in bench.GROUP_ORDER:  # every group measures nothing, quickly
+        monkeypatch.setattr(bench, {"step": "step_rows", "settled": "settled_rows",
+                                    "large": "large_rows", "startup": "startup_rows",
+                                    "node": "node_rows", "soak": "soak_rows",
+                                    "camera": "camera_rows", "record": "_record_rows",
+                                    "live_view": "_live_view_rows"}[name],
+                            lambda *args, **kwargs: [])
+    monkeypatch.setattr(bench, "camera_node_rows", lambda: [])
+    assert bench.main(["cellworld_bench", "--output", str(results), "--no-readme"]) == 0
+    assert json.loads(results.read_text()) == []
