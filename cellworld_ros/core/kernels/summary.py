@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from ..jit import jit_parallel
+from ..jit import jit_inline, jit_parallel
 
 #: Words (8 bytes) per chunk of the digest.
 CHUNK_WORDS = 8192
@@ -19,21 +19,50 @@ _M2 = np.uint64(0xC2B2AE3D27D4EB4F)
 _S29, _S31 = np.uint64(29), np.uint64(31)
 
 
+#: Chunks digested side by side by one thread: each chunk's digest is a chain of dependent
+#: multiplies, so one chain at a time leaves the core waiting on each; four keep it busy.
+CHUNKS_AT_ONCE = 4
+
+
+@jit_inline
+def _mix(h1, h2, w):
+    """One word into a chunk's two lanes."""
+    h1 = (h1 ^ w) * _M1
+    h2 = (h2 + w) * _M2
+    return h1 ^ (h1 >> _S29), h2 ^ (h2 >> _S31)
+
+
 @jit_parallel
 def chunk_digests(words, out) -> None:
-    """Two 64-bit lanes per chunk of ``words`` (uint64); ``out`` is (chunks, 2) uint64."""
+    """Two 64-bit lanes per chunk of ``words`` (uint64); ``out`` is (chunks, 2) uint64.
+
+    Chunk c's lanes start from c and take its words in order; four whole chunks go through
+    one loop together (the same digests, computed four at a time)."""
     n = words.size
-    for c in prange(out.shape[0]):
-        h1 = _M2 ^ np.uint64(c)
-        h2 = _M1 + np.uint64(c)
-        for i in range(c * CHUNK_WORDS, min(n, (c + 1) * CHUNK_WORDS)):
-            w = words[i]
-            h1 = (h1 ^ w) * _M1
-            h1 ^= h1 >> _S29
-            h2 = (h2 + w) * _M2
-            h2 ^= h2 >> _S31
-        out[c, 0] = h1
-        out[c, 1] = h2
+    chunks = out.shape[0]
+    for g in prange((chunks + CHUNKS_AT_ONCE - 1) // CHUNKS_AT_ONCE):
+        c = g * CHUNKS_AT_ONCE
+        if (c + CHUNKS_AT_ONCE) * CHUNK_WORDS <= n:  # four whole chunks
+            a1, a2 = _M2 ^ np.uint64(c), _M1 + np.uint64(c)
+            b1, b2 = _M2 ^ np.uint64(c + 1), _M1 + np.uint64(c + 1)
+            c1, c2 = _M2 ^ np.uint64(c + 2), _M1 + np.uint64(c + 2)
+            d1, d2 = _M2 ^ np.uint64(c + 3), _M1 + np.uint64(c + 3)
+            base = c * CHUNK_WORDS
+            for i in range(base, base + CHUNK_WORDS):
+                a1, a2 = _mix(a1, a2, words[i])
+                b1, b2 = _mix(b1, b2, words[i + CHUNK_WORDS])
+                c1, c2 = _mix(c1, c2, words[i + 2 * CHUNK_WORDS])
+                d1, d2 = _mix(d1, d2, words[i + 3 * CHUNK_WORDS])
+            out[c, 0], out[c, 1] = a1, a2
+            out[c + 1, 0], out[c + 1, 1] = b1, b2
+            out[c + 2, 0], out[c + 2, 1] = c1, c2
+            out[c + 3, 0], out[c + 3, 1] = d1, d2
+        else:  # the last, partial group: a chunk at a time
+            for k in range(c, min(chunks, c + CHUNKS_AT_ONCE)):
+                h1, h2 = _M2 ^ np.uint64(k), _M1 + np.uint64(k)
+                for i in range(k * CHUNK_WORDS, min(n, (k + 1) * CHUNK_WORDS)):
+                    h1, h2 = _mix(h1, h2, words[i])
+                out[k, 0], out[k, 1] = h1, h2
 
 
 @jit_parallel
