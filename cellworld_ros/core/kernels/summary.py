@@ -20,8 +20,15 @@ _S29, _S31 = np.uint64(29), np.uint64(31)
 
 
 #: Chunks digested side by side by one thread: each chunk's digest is a chain of dependent
-#: multiplies, so one chain at a time leaves the core waiting on each; four keep it busy.
+#: multiplies, so one chain at a time leaves the core waiting on each; four keep it busy (the
+#: loop of chunk_digests is written out for four).
 CHUNKS_AT_ONCE = 4
+
+
+@jit_inline
+def _start(c):
+    """Chunk c's two lanes before its first word."""
+    return _M2 ^ np.uint64(c), _M1 + np.uint64(c)
 
 
 @jit_inline
@@ -43,10 +50,10 @@ def chunk_digests(words, out) -> None:
     for g in prange((chunks + CHUNKS_AT_ONCE - 1) // CHUNKS_AT_ONCE):
         c = g * CHUNKS_AT_ONCE
         if (c + CHUNKS_AT_ONCE) * CHUNK_WORDS <= n:  # four whole chunks
-            a1, a2 = _M2 ^ np.uint64(c), _M1 + np.uint64(c)
-            b1, b2 = _M2 ^ np.uint64(c + 1), _M1 + np.uint64(c + 1)
-            c1, c2 = _M2 ^ np.uint64(c + 2), _M1 + np.uint64(c + 2)
-            d1, d2 = _M2 ^ np.uint64(c + 3), _M1 + np.uint64(c + 3)
+            a1, a2 = _start(c)
+            b1, b2 = _start(c + 1)
+            c1, c2 = _start(c + 2)
+            d1, d2 = _start(c + 3)
             base = c * CHUNK_WORDS
             for i in range(base, base + CHUNK_WORDS):
                 a1, a2 = _mix(a1, a2, words[i])
@@ -59,7 +66,7 @@ def chunk_digests(words, out) -> None:
             out[c + 3, 0], out[c + 3, 1] = d1, d2
         else:  # the last, partial group: a chunk at a time
             for k in range(c, min(chunks, c + CHUNKS_AT_ONCE)):
-                h1, h2 = _M2 ^ np.uint64(k), _M1 + np.uint64(k)
+                h1, h2 = _start(k)
                 for i in range(k * CHUNK_WORDS, min(n, (k + 1) * CHUNK_WORDS)):
                     h1, h2 = _mix(h1, h2, words[i])
                 out[k, 0], out[k, 1] = h1, h2
