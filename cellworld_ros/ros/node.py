@@ -3,8 +3,9 @@
 The work lives elsewhere: :class:`ServedWorld` (the world and every change to it),
 :mod:`messages` (state to message), :mod:`views` (the view thread, the marker cap),
 :mod:`faults` (a fault stops only its part), :mod:`outputs` (publishers and their counts).
-Timers and services run on one single-threaded executor: a service call is answered between two
-steps, never during one, and each step is one timer tick, so no callback starves the others.
+Timers and services run on one executor thread (rclpy's events executor, or its single-threaded
+one: the ``executor`` parameter): a service call is answered between two steps, never during
+one, and each step is one timer tick, so no callback starves the others.
 Clouds and markers, the expensive views, are built and published on the view thread from a copy
 of the grid taken under the world's lock, so that stepping and services go on meanwhile.
 """
@@ -12,6 +13,7 @@ of the grid taken under the world's lock, so that stepping and services go on me
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 
@@ -533,7 +535,9 @@ class _NodesInOrder(SingleThreadedExecutor):
 
 def _spin(node: CellworldNode) -> None:
     """Spin the node and its stepper until shutdown on the executor its ``executor``
-    parameter names."""
+    parameter names. The events executor is the default: rclpy's single-threaded one rebuilds
+    its wait set in Python on every wake, which on a node stepping flat out cost as much as a
+    step (the island stepped at 959 steps/s on it, 2084 on the events executor)."""
     if node.config.executor == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
@@ -564,6 +568,10 @@ def main(args=None) -> int:
         print(f"cellworld_node: cannot start: {exc}", file=sys.stderr)
         return 2
     keep_large_buffers()  # clouds reuse their pages (allocator.py says why)
+    # Ctrl-C: rclpy's handler (installed by init, it calls this one after its own) shuts the
+    # context down, which ends the spin. Python's default would also raise KeyboardInterrupt
+    # in whatever callback runs then, which the events executor logs as FATAL.
+    signal.signal(signal.SIGINT, lambda *_: None)
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - e.g. a params file that does not parse

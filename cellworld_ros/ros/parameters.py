@@ -75,9 +75,9 @@ SPECS: dict[str, Spec] = {
                                low=1, high=10_000_000),
     "threads": Spec(0, _P.PARAMETER_INTEGER, "kernel threads; 0 = every core", read_only=True,
                     low=0, high=1024),
-    "executor": Spec("single_threaded", _P.PARAMETER_STRING,
-                     "the rclpy executor that spins the node: 'single_threaded' or 'events' "
-                     "(rclpy.experimental.EventsExecutor)", read_only=True),
+    "executor": Spec("events", _P.PARAMETER_STRING,
+                     "the rclpy executor that spins the node: 'events' "
+                     "(rclpy.experimental.EventsExecutor) or 'single_threaded'", read_only=True),
     # the live view (Foxglove WebSocket) and the /clicked_point brush
     "live_view_host": Spec("127.0.0.1", _P.PARAMETER_STRING,
                            "address the live view listens on; 0.0.0.0 = every interface "

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import itertools
 import json
 import os
 import platform
@@ -338,6 +339,7 @@ def node_rows(quick: bool) -> list[dict]:
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
 
+    from ..ros.parameters import EXECUTORS
     from .harness import Client, NodeProcess
     rows = []
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
@@ -378,29 +380,33 @@ def node_rows(quick: bool) -> list[dict]:
         start = time.perf_counter()
         lib.step(200)
         library_rate = 200 / (time.perf_counter() - start)
-        for configured in (5000.0, 200.0):
-            with NodeProcess({"scene": "island", "step_rate_hz": configured,
-                              "points_rate_hz": 1.0}):
+        for executor, configured in itertools.product(EXECUTORS, (5000.0, 200.0)):
+            progress(f"  {executor} executor, stepping at {configured:.0f} Hz")
+            with NodeProcess({"scene": "island", "executor": executor,
+                              "step_rate_hz": configured, "points_rate_hz": 1.0}):
                 diag = client.collect("/diagnostics", DiagnosticArray, qos=10)
                 idle_rates, loaded_rates = [], []
                 for _ in range(3):  # alternating: a settling island steps faster as it goes
                     idle_rates.append(diag_rate(diag, 1.0))
                     loaded_rates.append(_with_calls_at_100_hz(client, lambda: diag_rate(diag, 1.0)))
+                client.stop_collecting(diag)  # a subscription per row would slow later rows
                 idle, loaded = statistics.median(idle_rates), statistics.median(loaded_rates)
             label = "as fast as it can" if configured > 1000 else f"at {configured:.0f} Hz"
             if configured > 1000:
                 rows.append(record("step", 128, "island_node", 2, steps_per_s=round(idle, 1),
                                    library_steps_per_s=round(library_rate, 1),
+                                   executor=executor,
                                    what="live node stepping the island as fast as it can"))
             rows.append(record("service", 128, "island_100hz_load", 2,
                                steps_per_s=round(loaded, 1), idle_steps_per_s=round(idle, 1),
                                slowdown_percent=round(100 * (1 - loaded / idle), 1),
+                               executor=executor,
                                what=f"step rate while a client calls a service at 100 Hz, "
                                     f"node stepping {label}: medians of three 5 s windows "
                                     f"with the calls and three without, alternating"))
 
         # spawn round trips, paused and stepping, on each executor the node offers
-        for executor in ("single_threaded", "events"):
+        for executor in EXECUTORS:
             for scene, params in (("paused", {"start_paused": True}),
                                   ("stepping", {"step_rate_hz": 5000.0, "points_rate_hz": 1.0})):
                 progress(f"spawn of a 1000-cell box, round trip, {scene}, {executor} executor")
@@ -417,6 +423,7 @@ def node_rows(quick: bool) -> list[dict]:
                         assert reply.successful, reply.reason
                     msg = client.wait_for(diag, where=lambda d: True, timeout=10)
                     values = {kv.key: kv.value for kv in msg.status[0].values}
+                    client.stop_collecting(diag)
                 rows.append(record(
                     "service", 128, scene, 2, ms=round(1e3 * statistics.median(times), 3),
                     ms_per_step=float(values["ms_per_step"]) if scene == "stepping" else None,

@@ -1,9 +1,13 @@
 """While the node steps flat out, a request that arrives during a step is answered when that
 step ends, before the next one (an executor runs a node's ready timers before its ready
-services; the step timer lives on a node of its own, spun after the node's services)."""
+services; the step timer lives on a node of its own, spun after the node's services). On
+either executor the node offers."""
 
 import statistics
 
+import pytest
+
+from cellworld_ros.ros.parameters import EXECUTORS
 from cellworld_ros.tools.harness import NodeProcess, reason_value
 
 # a step that takes a few milliseconds, so that each request arrives during one
@@ -12,8 +16,9 @@ PARAMS = {"scene": "island", "world_size": [128, 128, 128], "threads": 1,
 BOX = [5.0, 5.0, 5.0, 5.35, 5.35, 5.35]
 
 
-def test_a_request_made_during_a_step_is_answered_before_the_next_step(client):
-    with NodeProcess(PARAMS):
+@pytest.mark.parametrize("executor", EXECUTORS)
+def test_a_request_made_during_a_step_is_answered_before_the_next_step(client, executor):
+    with NodeProcess({**PARAMS, "executor": executor}):
         steps = []
         for i in range(41):
             reply = client.edit("/cellworld/spawn", box=BOX, mode="replace",
