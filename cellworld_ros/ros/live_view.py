@@ -11,8 +11,10 @@ at most 30 Hz).
 
 Costs: a channel does nothing while no client subscribes (``has_sinks``); each client has a
 backlog of :data:`BACKLOG` messages, and a slow client loses the oldest, never the node's pace
-or memory. Threading: every SDK callback is handed to the node's executor
-(:class:`ExecutorBridge`); nothing runs against the world on the SDK's threads.
+or memory; what it lost of a latched topic it gets again once the topic is quiet
+(:data:`RESEND_QUIET_S`), so that a paused world still reaches it. Threading: every SDK
+callback is handed to the node's executor (:class:`ExecutorBridge`); nothing runs against the
+world on the SDK's threads.
 """
 
 from __future__ import annotations
@@ -53,6 +55,14 @@ BACKLOG = 4
 #: A new subscriber's latched messages go out one per this period: a client subscribing to
 #: every channel at once would otherwise get more of them at once than its backlog holds.
 LATCHED_PERIOD_S = 0.02
+#: A latched channel that has gone quiet sends its last message to its subscribers again once
+#: it has been quiet this long, then this long, ...: the SDK drops a slow client's oldest
+#: message when its backlog is full, and a paused world would never send the lost one again.
+#: A new message or a new subscriber starts the count again; a channel that keeps publishing
+#: (a stepping world) never repeats one.
+RESEND_QUIET_S = (1.0, 3.0, 7.0)
+#: How often quiet channels are looked at.
+RESEND_CHECK_S = 0.25
 #: Server time goes out at most this often.
 TIME_RATE_HZ = 30.0
 #: How long an SDK callback waits for the executor (a service call, a parameter request).
@@ -73,6 +83,24 @@ def _accepts_client_messages(topic: str) -> bool:
 
 
 @dataclass
+class _Resends:
+    """When a channel's last message goes out again (see RESEND_QUIET_S)."""
+
+    quiet_since: float = 0.0
+    done: int = len(RESEND_QUIET_S)  # nothing sent yet: nothing to repeat
+
+    def restart(self) -> None:
+        self.quiet_since, self.done = time.monotonic(), 0
+
+    def due(self, now: float) -> bool:
+        """Whether to send again now (counted as sent)."""
+        if self.done >= len(RESEND_QUIET_S) or now - self.quiet_since < RESEND_QUIET_S[self.done]:
+            return False
+        self.done += 1
+        return True
+
+
+@dataclass
 class _Mirror:
     """A publisher of the node and its channel."""
 
@@ -80,6 +108,7 @@ class _Mirror:
     msg_type: Any
     latched: bool
     last: Any = None  # the last message of a latched publisher, for a late subscriber
+    last_data: bytes | None = None  # ``last`` serialized, once, for every client it goes to
 
 
 @dataclass
@@ -149,12 +178,16 @@ class LiveView:
                                              context=self.context)
         self._special = {self.voxels.id(): self._send_voxels_to,
                          self.frames.id(): self._send_frames_to}
+        self._channels: dict[int, Any] = {self.voxels.id(): self.voxels,
+                                          self.frames.id(): self.frames}
+        self._resends = {channel_id: _Resends() for channel_id in self._channels}
         self.server = server_factory(_Listener(self))
         self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
-        self._latched_due: deque[tuple[int, int]] = deque()  # (channel id, client id)
+        self._latched_due: deque[tuple[int, int | None]] = deque()  # (channel, client or all)
         self._latched_timer = node.create_timer(LATCHED_PERIOD_S, self._send_next_latched)
         self._latched_timer.cancel()
         self._time_timer.cancel()
+        self._resend_timer = node.create_timer(RESEND_CHECK_S, self._resend_quiet)
         node.add_post_set_parameters_callback(self._parameters_changed)
 
     @classmethod
@@ -223,6 +256,9 @@ class LiveView:
                           for p in self.node.publishers)
             mirror = self._mirrors[channel.id()] = self._by_topic[topic] = _Mirror(
                 channel, msg_type, latched)
+            self._channels[channel.id()] = channel
+            if latched:
+                self._resends[channel.id()] = _Resends()
             return mirror
 
     def _published(self, topic: str, msg_type, message) -> None:
@@ -234,17 +270,18 @@ class LiveView:
         if topic in NOT_MIRRORED:
             return
         mirror = self._mirror(topic, msg_type)
+        data = None
         if mirror.channel.has_sinks():
-            if is_serialized(message):  # the SDK takes bytes: one copy, for every client
-                message = as_bytes(message)
-            self._log(mirror, message)
+            data = self._log(mirror, message)
         if mirror.latched:
-            mirror.last = message
+            mirror.last, mirror.last_data = message, data
+            self._resends[mirror.channel.id()].restart()
         camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
         if camera:
             self._camera_moved(camera["name"], message)
         if topic == self._points_topic:
             self._publish_voxels()
+            self._resends[self.voxels.id()].restart()
 
     def _clock(self, msg) -> None:
         """Server time, at most TIME_RATE_HZ (the latest time is never lost)."""
@@ -261,11 +298,16 @@ class LiveView:
             self._time_last, self._time_pending = self._time_pending, None
             self._time_sent_at = time.monotonic()
 
-    def _log(self, mirror: _Mirror, msg, sink_id: int | None = None) -> None:
-        data = as_bytes(msg) if is_serialized(msg) else serialize_message(msg)
+    def _log(self, mirror: _Mirror, msg, sink_id: int | None = None,
+             data: bytes | None = None) -> bytes:
+        """Send ``msg`` (to every subscriber, or to ``sink_id``); its bytes, serialized here
+        unless given (the SDK takes bytes: one copy, for every client)."""
+        if data is None:
+            data = as_bytes(msg) if is_serialized(msg) else serialize_message(msg)
         log_time = stamp_ns(msg, mirror.msg_type)
         mirror.channel.log(data, log_time=log_time if log_time is not None
                            else self._now_ns(), sink_id=sink_id)
+        return data
 
     def _now_ns(self) -> int:
         """Simulation time now (wall time for a node without a world)."""
@@ -274,13 +316,20 @@ class LiveView:
         return int(round(self._world.state.step * self._step_period_s * 1e9))
 
     def _subscribed(self, channel_id: int, client_id: int) -> None:
-        """A new subscriber: the channel's last message, in turn (see LATCHED_PERIOD_S), and
-        the time, which a paused world would not send again."""
+        """A new subscriber: the channel's last message, in turn (see LATCHED_PERIOD_S), again
+        while the channel stays quiet (RESEND_QUIET_S), and the time, which a paused world
+        would not send again."""
         if self._time_pending is None and self._time_last is not None:
             # coalesced: the SDK drops a client whose control queue (BACKLOG) overflows
             self._time_pending = self._time_last
             if self._time_timer.is_canceled():
                 self._time_timer.reset()
+        self._queue_latched(channel_id, client_id)
+        if channel_id in self._resends:
+            self._resends[channel_id].restart()
+
+    def _queue_latched(self, channel_id: int, client_id: int | None) -> None:
+        """Send the channel's last message in turn: one per LATCHED_PERIOD_S."""
         self._latched_due.append((channel_id, client_id))
         if self._latched_timer.is_canceled():
             self._latched_timer.reset()
@@ -291,15 +340,23 @@ class LiveView:
             return
         self._send_latched(*self._latched_due.popleft())
 
-    def _send_latched(self, channel_id: int, client_id: int) -> None:
+    def _send_latched(self, channel_id: int, client_id: int | None) -> None:
+        """The channel's last message to one client (None: to every subscriber)."""
         if channel_id in self._special:
             self._special[channel_id](client_id)
             return
         mirror = self._mirrors.get(channel_id)
-        if mirror is not None and mirror.last is not None:
-            if is_serialized(mirror.last):
-                mirror.last = as_bytes(mirror.last)  # once, for this client and the next
-            self._log(mirror, mirror.last, sink_id=client_id)
+        last = mirror.last if mirror is not None else None
+        if last is not None:
+            data = self._log(mirror, last, sink_id=client_id, data=mirror.last_data)
+            if mirror.last is last:  # not replaced meanwhile (on the view thread)
+                mirror.last_data = data
+
+    def _resend_quiet(self) -> None:
+        now = time.monotonic()
+        for channel_id, resends in list(self._resends.items()):
+            if self._channels[channel_id].has_sinks() and resends.due(now):
+                self._queue_latched(channel_id, None)
 
     # -- the world as a voxel grid, the camera frames ----------------------------------------
     def _publish_voxels(self, sink_id: int | None = None) -> None:
@@ -313,7 +370,7 @@ class LiveView:
                         log_time=int(round(world.step * self._step_period_s * 1e9)),
                         sink_id=sink_id)
 
-    def _send_voxels_to(self, client_id: int) -> None:
+    def _send_voxels_to(self, client_id: int | None) -> None:
         self._background(lambda: self._publish_voxels(sink_id=client_id))
 
     def _camera_moved(self, name: str, pose: PoseStamped) -> None:
@@ -327,8 +384,9 @@ class LiveView:
         if self.frames.has_sinks():
             self.frames.log(FrameTransforms(transforms=[self._camera_frames[name]]),
                             log_time=stamp_ns(pose))
+        self._resends[self.frames.id()].restart()
 
-    def _send_frames_to(self, client_id: int) -> None:
+    def _send_frames_to(self, client_id: int | None) -> None:
         if self._camera_frames:
             self.frames.log(FrameTransforms(transforms=list(self._camera_frames.values())),
                             sink_id=client_id)

@@ -5,6 +5,7 @@ executor's thread."""
 
 import json
 import threading
+import time
 
 import pytest
 import rclpy
@@ -14,7 +15,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from cellworld_ros.ros import live_view
-from cellworld_ros.ros.live_view import LiveView
+from cellworld_ros.ros.live_view import BACKLOG, LiveView
 from cellworld_ros.ros.messages import sim_time
 from cellworld_ros.ros.node import LATCHED
 from cellworld_ros.ros.outputs import Outputs
@@ -105,3 +106,36 @@ def test_nothing_is_serialized_for_a_channel_nobody_subscribes(camera_node, js, 
     seen = js.run("probe.js", f"ws://127.0.0.1:{port}", json.dumps(plan))["received"]
     assert seen["/cellworld/camera/front/image_raw"][0]["message"]["data"] == {"bytes": 1}
     assert serialized == ["Image"]  # the latched one, for the new subscriber
+
+
+def test_a_client_that_fell_behind_gets_the_latched_message_it_lost(camera_node, js):
+    """The SDK drops a slow client's oldest message when its backlog is full; the last pose of a
+    quiet (paused) world must still reach it."""
+    outputs, port, _, _ = camera_node
+
+    def pose(x: float) -> PoseStamped:
+        msg = PoseStamped(header=Header(stamp=sim_time(1, 0.05), frame_id="world"))
+        msg.pose.position.x, msg.pose.orientation.w = x, 1.0
+        return msg
+
+    side = 1448  # 2 MB images: a few of them fill the socket's buffers, then the backlog
+    image = Image(header=Header(stamp=sim_time(1, 0.05)), height=side, width=side,
+                  encoding="mono8", step=side, data=bytes(side * side))
+    outputs.publish("pose", pose(1.0))
+    outputs.publish("image", image)
+    client = js.start("lossy.js", f"ws://127.0.0.1:{port}", "/cellworld/camera/front/pose",
+                      "/cellworld/camera/front/image_raw")
+    try:
+        assert client.stdout.readline(), client.stderr.read()  # it stopped reading
+        for _ in range(12):
+            outputs.publish("image", image)
+        time.sleep(0.5)  # the socket's buffers are full: what follows waits in the backlog
+        outputs.publish("pose", pose(2.0))
+        for _ in range(2 * BACKLOG):  # and pushes the pose out of it
+            outputs.publish("image", image)
+        out, err = client.communicate("4\n", timeout=60)  # read on for 4 s
+    finally:
+        client.kill()
+    assert client.returncode == 0, err
+    poses = json.loads(out.strip().splitlines()[-1])["poses"]
+    assert poses and poses[-1] == 2.0, poses

@@ -88,10 +88,13 @@ async function main() {
   }));
   await client.waitFor(() => client.statuses.length > 0, "a status refusing the publish on /cellworld/points");
   out.statuses = client.statuses.map((s) => s.message);
-  const later = client.messages("/cellworld/points");
-  await client.waitFor(() => client.messages("/cellworld/points").length > later.length, "a cloud after the strokes");
-  const last = client.messages("/cellworld/points");
-  out.cloud_last = { ...cloudSummary(last[last.length - 1].message), logTime: last[last.length - 1].logTime.toString() };
+  // the cloud that holds the strokes' sand (a quiet latched topic repeats its last message, so
+  // "the next cloud" may be an earlier one again)
+  const strokeSand = plan.expect_sand + out.edits.slice(1).reduce((sum, e) => sum + e.changed, 0);
+  await client.waitFor(() => client.messages("/cellworld/points").some((m) =>
+    sandAfterSpawn(cloudSummary(m.message)) === strokeSand), `a cloud with ${strokeSand} sand after the strokes`);
+  const last = client.messages("/cellworld/points").findLast((m) => sandAfterSpawn(cloudSummary(m.message)) === strokeSand);
+  out.cloud_last = { ...cloudSummary(last.message), logTime: last.logTime.toString() };
   out.received_topics = [...new Set(client.received.map((r) => r.topic))].sort();
   await finish(client, out, (k, v) => (typeof v === "bigint" ? Number(v) : v));
 }
