@@ -55,11 +55,12 @@ BACKLOG = 4
 #: A new subscriber's latched messages go out one per this period: a client subscribing to
 #: every channel at once would otherwise get more of them at once than its backlog holds.
 LATCHED_PERIOD_S = 0.02
-#: A latched channel that has gone quiet sends its last message to its subscribers again once
-#: it has been quiet this long, then this long, ...: the SDK drops a slow client's oldest
-#: message when its backlog is full, and a paused world would never send the lost one again.
-#: A new message or a new subscriber starts the count again; a channel that keeps publishing
-#: (a stepping world) never repeats one.
+#: A latched state topic (depth 1: the world, the world info, a camera's images, ...) sends its
+#: last message to its subscribers again this many seconds after it went out, while neither
+#: the world nor the topic has changed since: the SDK drops a slow client's oldest message when
+#: its backlog is full, and a paused world would never send the lost one again. A new message
+#: or a new subscriber starts the count again; a stepping world repeats nothing, and neither
+#: does ``~/edits`` (a history, not a state: a repeat would read as another edit).
 RESEND_QUIET_S = (1.0, 3.0, 7.0)
 #: How often quiet channels are looked at.
 RESEND_CHECK_S = 0.25
@@ -83,18 +84,21 @@ def _accepts_client_messages(topic: str) -> bool:
 
 
 @dataclass
-class _Resends:
-    """When a channel's last message goes out again (see RESEND_QUIET_S)."""
+class Resends:
+    """When a channel's last message goes out again (see RESEND_QUIET_S): ``restart`` when it
+    goes out (or gets a subscriber), ``due`` on each look; ``version`` is the world's."""
 
-    quiet_since: float = 0.0
+    since: float = 0.0
+    version: int | None = None
     done: int = len(RESEND_QUIET_S)  # nothing sent yet: nothing to repeat
 
-    def restart(self) -> None:
-        self.quiet_since, self.done = time.monotonic(), 0
+    def restart(self, now: float, version: int | None) -> None:
+        self.since, self.version, self.done = now, version, 0
 
-    def due(self, now: float) -> bool:
-        """Whether to send again now (counted as sent)."""
-        if self.done >= len(RESEND_QUIET_S) or now - self.quiet_since < RESEND_QUIET_S[self.done]:
+    def due(self, now: float, version: int | None) -> bool:
+        """Whether to send again now (then counted as sent)."""
+        if (self.done >= len(RESEND_QUIET_S) or version != self.version
+                or now - self.since < RESEND_QUIET_S[self.done]):
             return False
         self.done += 1
         return True
@@ -107,8 +111,10 @@ class _Mirror:
     channel: foxglove.Channel
     msg_type: Any
     latched: bool
-    last: Any = None  # the last message of a latched publisher, for a late subscriber
-    last_data: bytes | None = None  # ``last`` serialized, once, for every client it goes to
+    resent: bool  # a state topic (latched, depth 1): see RESEND_QUIET_S
+    # a latched publisher's last message and its bytes (serialized once, for every client it
+    # goes to), for a late subscriber; one tuple, replaced whole, so that it is read whole
+    last: tuple[Any, bytes | None] | None = None
 
 
 @dataclass
@@ -159,7 +165,8 @@ class LiveView:
         self._prefix = node.get_fully_qualified_name() + "."
         self._mirrors: dict[int, _Mirror] = {}  # by channel id
         self._by_topic: dict[str, _Mirror] = {}
-        self._lock = threading.Lock()  # two publishing threads may meet a new topic
+        # two publishing threads may meet a new topic; a latched message and its bytes
+        self._lock = threading.Lock()
         self._points_topic = node.resolve_topic_name("~/points")
         self._inputs: dict[tuple[int, int], _ClientChannel] = {}
         self._services: set[str] = set()
@@ -180,7 +187,7 @@ class LiveView:
                          self.frames.id(): self._send_frames_to}
         self._channels: dict[int, Any] = {self.voxels.id(): self.voxels,
                                           self.frames.id(): self.frames}
-        self._resends = {channel_id: _Resends() for channel_id in self._channels}
+        self._resends = {channel_id: Resends() for channel_id in self._channels}
         self.server = server_factory(_Listener(self))
         self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
         self._latched_due: deque[tuple[int, int | None]] = deque()  # (channel, client or all)
@@ -251,14 +258,14 @@ class LiveView:
             channel = foxglove.Channel(
                 topic, message_encoding="cdr", context=self.context,
                 schema=Schema(name=name, encoding="ros2msg", data=ros2msg_schema(name).encode()))
-            latched = any(p.topic_name == topic
-                          and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                          for p in self.node.publishers)
+            latched = [p.qos_profile.depth for p in self.node.publishers
+                       if p.topic_name == topic
+                       and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL]
             mirror = self._mirrors[channel.id()] = self._by_topic[topic] = _Mirror(
-                channel, msg_type, latched)
+                channel, msg_type, latched=bool(latched), resent=latched == [1])
             self._channels[channel.id()] = channel
-            if latched:
-                self._resends[channel.id()] = _Resends()
+            if mirror.resent:
+                self._resends[channel.id()] = Resends()
             return mirror
 
     def _published(self, topic: str, msg_type, message) -> None:
@@ -274,14 +281,17 @@ class LiveView:
         if mirror.channel.has_sinks():
             data = self._log(mirror, message)
         if mirror.latched:
-            mirror.last, mirror.last_data = message, data
-            self._resends[mirror.channel.id()].restart()
+            # kept once: a serialized message as the bytes already made of it
+            with self._lock:
+                mirror.last = (data if data is not None and is_serialized(message) else message,
+                               data)
+            self._restart_resends(mirror.channel.id())
         camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
         if camera:
             self._camera_moved(camera["name"], message)
         if topic == self._points_topic:
             self._publish_voxels()
-            self._resends[self.voxels.id()].restart()
+            self._restart_resends(self.voxels.id())
 
     def _clock(self, msg) -> None:
         """Server time, at most TIME_RATE_HZ (the latest time is never lost)."""
@@ -325,8 +335,7 @@ class LiveView:
             if self._time_timer.is_canceled():
                 self._time_timer.reset()
         self._queue_latched(channel_id, client_id)
-        if channel_id in self._resends:
-            self._resends[channel_id].restart()
+        self._restart_resends(channel_id)
 
     def _queue_latched(self, channel_id: int, client_id: int | None) -> None:
         """Send the channel's last message in turn: one per LATCHED_PERIOD_S."""
@@ -348,14 +357,25 @@ class LiveView:
         mirror = self._mirrors.get(channel_id)
         last = mirror.last if mirror is not None else None
         if last is not None:
-            data = self._log(mirror, last, sink_id=client_id, data=mirror.last_data)
-            if mirror.last is last:  # not replaced meanwhile (on the view thread)
-                mirror.last_data = data
+            message, data = last
+            data = self._log(mirror, message, sink_id=client_id, data=data)
+            with self._lock:
+                if mirror.last is last:  # not replaced meanwhile (on the view thread)
+                    mirror.last = (message, data)
+
+    def _world_version(self) -> int | None:
+        return self._world.version if self._world is not None else None
+
+    def _restart_resends(self, channel_id: int) -> None:
+        resends = self._resends.get(channel_id)
+        if resends is not None:
+            resends.restart(time.monotonic(), self._world_version())
 
     def _resend_quiet(self) -> None:
-        now = time.monotonic()
+        """Queue the last message of each state topic due to go out again (RESEND_QUIET_S)."""
+        now, version = time.monotonic(), self._world_version()
         for channel_id, resends in list(self._resends.items()):
-            if self._channels[channel_id].has_sinks() and resends.due(now):
+            if self._channels[channel_id].has_sinks() and resends.due(now, version):
                 self._queue_latched(channel_id, None)
 
     # -- the world as a voxel grid, the camera frames ----------------------------------------
@@ -384,7 +404,7 @@ class LiveView:
         if self.frames.has_sinks():
             self.frames.log(FrameTransforms(transforms=[self._camera_frames[name]]),
                             log_time=stamp_ns(pose))
-        self._resends[self.frames.id()].restart()
+        self._restart_resends(self.frames.id())
 
     def _send_frames_to(self, client_id: int | None) -> None:
         if self._camera_frames:

@@ -515,6 +515,12 @@ def _usage() -> str:
     return USAGE + "\n".join(lines)
 
 
+def _second_interrupt_stops_at_once(*_) -> None:
+    """The first Ctrl-C: rclpy shuts down. A second one (a shutdown that hangs) raises
+    KeyboardInterrupt, as Python's default does."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 class _NodesInOrder(SingleThreadedExecutor):
     """A single-threaded executor that serves its nodes in the order they were added (rclpy
     keeps them in a set, in no order): the node's services before its stepper's timer."""
@@ -571,7 +577,7 @@ def main(args=None) -> int:
     # Ctrl-C: rclpy's handler (installed by init, it calls this one after its own) shuts the
     # context down, which ends the spin. Python's default would also raise KeyboardInterrupt
     # in whatever callback runs then, which the events executor logs as FATAL.
-    signal.signal(signal.SIGINT, lambda *_: None)
+    signal.signal(signal.SIGINT, _second_interrupt_stops_at_once)
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - e.g. a params file that does not parse

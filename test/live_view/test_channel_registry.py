@@ -10,6 +10,7 @@ import time
 import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
@@ -17,7 +18,7 @@ from std_msgs.msg import Header
 from cellworld_ros.ros import live_view
 from cellworld_ros.ros.live_view import BACKLOG, LiveView
 from cellworld_ros.ros.messages import sim_time
-from cellworld_ros.ros.node import LATCHED
+from cellworld_ros.ros.node import EDITS_QOS, LATCHED
 from cellworld_ros.ros.outputs import Outputs
 from cellworld_ros.tools.harness import free_port
 
@@ -45,7 +46,7 @@ def camera_node():
     spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
                                                for _ in iter(stop.is_set, True)])
     spinner.start()
-    yield outputs, port, received, spinner
+    yield outputs, port, received, spinner, view
     stop.set()
     spinner.join(5)
     view.close()
@@ -55,7 +56,7 @@ def camera_node():
 
 def test_camera_topics_and_frames_reach_a_late_client_and_set_pose_runs_on_the_executor(
         camera_node, js):
-    outputs, port, received, executor_thread = camera_node
+    outputs, port, received, executor_thread, _ = camera_node
     stamp = sim_time(42, 0.05)
     pose = PoseStamped(header=Header(stamp=stamp, frame_id="world"))
     pose.pose.position.x, pose.pose.position.z = 1.5, 2.0
@@ -92,7 +93,7 @@ def test_camera_topics_and_frames_reach_a_late_client_and_set_pose_runs_on_the_e
 
 
 def test_nothing_is_serialized_for_a_channel_nobody_subscribes(camera_node, js, monkeypatch):
-    outputs, port, _, _ = camera_node
+    outputs, port, _, _, _ = camera_node
     serialized = []
     original = live_view.serialize_message
     monkeypatch.setattr(live_view, "serialize_message",
@@ -111,7 +112,7 @@ def test_nothing_is_serialized_for_a_channel_nobody_subscribes(camera_node, js, 
 def test_a_client_that_fell_behind_gets_the_latched_message_it_lost(camera_node, js):
     """The SDK drops a slow client's oldest message when its backlog is full; the last pose of a
     quiet (paused) world must still reach it."""
-    outputs, port, _, _ = camera_node
+    outputs, port, _, _, _ = camera_node
 
     def pose(x: float) -> PoseStamped:
         msg = PoseStamped(header=Header(stamp=sim_time(1, 0.05), frame_id="world"))
@@ -139,3 +140,14 @@ def test_a_client_that_fell_behind_gets_the_latched_message_it_lost(camera_node,
     assert client.returncode == 0, err
     poses = json.loads(out.strip().splitlines()[-1])["poses"]
     assert poses and poses[-1] == 2.0, poses
+
+
+def test_only_state_topics_go_out_again(camera_node):
+    """A repeated pose or image is the same state; a repeated ~/edits message would read as
+    another edit."""
+    outputs, _, _, _, view = camera_node
+    outputs.add("edits", ParameterEvent, "~/edits", EDITS_QOS)
+    outputs.publish("edits", ParameterEvent(node="spawn"))
+    outputs.publish("pose", PoseStamped())
+    resent = {m.channel.topic(): m.resent for m in view._mirrors.values()}
+    assert resent == {"/cellworld/camera/front/pose": True, "/cellworld/edits": False}

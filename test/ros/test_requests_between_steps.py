@@ -1,7 +1,8 @@
 """While the node steps flat out, a request that arrives during a step is answered when that
-step ends, before the next one (an executor runs a node's ready timers before its ready
-services; the step timer lives on a node of its own, spun after the node's services). On
-either executor the node offers."""
+step ends, before the next one. On either executor the node offers: the single-threaded one
+runs a node's ready timers before its ready services, so the step timer lives on a node of its
+own, spun after the node's services; the events executor runs callbacks in the order their
+events arrived, and the request arrived before the step timer fired again."""
 
 import statistics
 
