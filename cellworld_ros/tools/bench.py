@@ -334,6 +334,29 @@ def resident_kb(pid: int) -> dict[str, int]:
             if line.startswith(("VmRSS", "VmHWM"))}
 
 
+#: Warm node starts measured for the median.
+WARM_STARTS = 5
+
+
+def _node_start(env: dict) -> tuple[int, int]:
+    """One node start: milliseconds to the first ~/points a fresh subscriber receives, and to
+    the step kernel loaded."""
+    from sensor_msgs.msg import PointCloud2
+
+    from .harness import Client, NodeProcess
+    with Client("cellworld_bench_startup") as client:
+        clouds = client.collect("/cellworld/points", PointCloud2)
+        start = time.perf_counter()
+        with NodeProcess({"scene": "island"}, env=env, ready_timeout=300,
+                         wait_for_kernel=False) as node:
+            client.wait_for(clouds, timeout=300)
+            first_points = time.perf_counter() - start
+            deadline = time.time() + 300
+            while "step kernel loaded" not in node.output() and time.time() < deadline:
+                time.sleep(0.05)
+            return round(1e3 * first_points), round(1e3 * (time.perf_counter() - start))
+
+
 def node_rows(quick: bool) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
@@ -345,25 +368,21 @@ def node_rows(quick: bool) -> list[dict]:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    # start to first ~/points, cold and warm: a fresh subscriber each time, as a user starts one
+    # start to first ~/points, cold and warm: a fresh subscriber each time, as a user starts
+    # one. Warm: the median of WARM_STARTS, and the worst (DDS discovery now and then adds
+    # seconds to one start: the subscriber waits for a periodic announcement).
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for scene in ("cold", "warm"):
+        for scene, starts in (("cold", 1), ("warm", 1 if quick else WARM_STARTS)):
             progress(f"node start to first ~/points, {scene} JIT cache")
-            with Client("cellworld_bench_startup") as client:
-                clouds = client.collect("/cellworld/points", PointCloud2)
-                start = time.perf_counter()
-                with NodeProcess({"scene": "island"}, env=env, ready_timeout=300,
-                                 wait_for_kernel=False) as node:
-                    client.wait_for(clouds, timeout=300)
-                    first_points = time.perf_counter() - start
-                    deadline = time.time() + 300
-                    while "step kernel loaded" not in node.output() and time.time() < deadline:
-                        time.sleep(0.05)
-                    rows.append(record("startup", 128, scene, 2, ms=round(1e3 * first_points),
-                                       stepping_ms=round(1e3 * (time.perf_counter() - start)),
-                                       what="node: process start to the first ~/points "
-                                            "(stepping_ms: to the step kernel loaded, stepping)"))
+            times = [_node_start(env) for _ in range(starts)]
+            first_points = [points for points, _ in times]
+            extra = {"worst_ms": max(first_points), "runs": starts} if starts > 1 else {}
+            rows.append(record("startup", 128, scene, 2, ms=statistics.median(first_points),
+                               stepping_ms=statistics.median(s for _, s in times), **extra,
+                               what="node: process start to the first ~/points (stepping_ms: "
+                                    "to the step kernel loaded, stepping)"
+                                    + (f"; median of {starts} starts" if starts > 1 else "")))
 
     with Client("cellworld_bench") as client:
         def diag_rate(diag, wait_s: float = 0.0) -> float:
