@@ -185,9 +185,9 @@ class LiveView:
                                              context=self.context)
         self._special = {self.voxels.id(): self._send_voxels_to,
                          self.frames.id(): self._send_frames_to}
-        self._channels: dict[int, Any] = {self.voxels.id(): self.voxels,
-                                          self.frames.id(): self.frames}
-        self._resends = {channel_id: Resends() for channel_id in self._channels}
+        # the channels of state topics (see RESEND_QUIET_S), by id, with their resends
+        self._resends: dict[int, tuple[Any, Resends]] = {
+            channel.id(): (channel, Resends()) for channel in (self.voxels, self.frames)}
         self.server = server_factory(_Listener(self))
         self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
         self._latched_due: deque[tuple[int, int | None]] = deque()  # (channel, client or all)
@@ -263,9 +263,8 @@ class LiveView:
                        and p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL]
             mirror = self._mirrors[channel.id()] = self._by_topic[topic] = _Mirror(
                 channel, msg_type, latched=bool(latched), resent=latched == [1])
-            self._channels[channel.id()] = channel
             if mirror.resent:
-                self._resends[channel.id()] = Resends()
+                self._resends[channel.id()] = (channel, Resends())
             return mirror
 
     def _published(self, topic: str, msg_type, message) -> None:
@@ -367,15 +366,14 @@ class LiveView:
         return self._world.version if self._world is not None else None
 
     def _restart_resends(self, channel_id: int) -> None:
-        resends = self._resends.get(channel_id)
-        if resends is not None:
-            resends.restart(time.monotonic(), self._world_version())
+        if channel_id in self._resends:
+            self._resends[channel_id][1].restart(time.monotonic(), self._world_version())
 
     def _resend_quiet(self) -> None:
         """Queue the last message of each state topic due to go out again (RESEND_QUIET_S)."""
         now, version = time.monotonic(), self._world_version()
-        for channel_id, resends in list(self._resends.items()):
-            if self._channels[channel_id].has_sinks() and resends.due(now, version):
+        for channel_id, (channel, resends) in list(self._resends.items()):
+            if channel.has_sinks() and resends.due(now, version):
                 self._queue_latched(channel_id, None)
 
     # -- the world as a voxel grid, the camera frames ----------------------------------------

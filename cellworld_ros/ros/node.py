@@ -542,8 +542,8 @@ class _NodesInOrder(SingleThreadedExecutor):
 def _spin(node: CellworldNode) -> None:
     """Spin the node and its stepper until shutdown on the executor its ``executor``
     parameter names. The events executor is the default: rclpy's single-threaded one rebuilds
-    its wait set in Python on every wake, which on a node stepping flat out cost as much as a
-    step (the island stepped at 959 steps/s on it, 2084 on the events executor)."""
+    its wait set in Python on every wake, which on a node stepping flat out costs as much as a
+    step (the island steps about half as fast on it: docs/performance.md)."""
     if node.config.executor == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
