@@ -9,7 +9,7 @@ walks the blocks and runs the turns:
         (_step_block_column), two passes:
         1. four blocks at a time (_step_four): class them from their columns and do the
            empty, resting and plain-fall ones on the words themselves, without a branch per
-           block; note the others. At the walls, blocks go one by one (_step_block);
+           block; note the others;
         2. the noted blocks one by one (_step_block): read the block's cells, work it out,
            write back what changed. Kept out of the first loop, the branchy general path
            does not slow the common case down.
@@ -17,14 +17,18 @@ walks the blocks and runs the turns:
 z is the grid's contiguous axis, so a block is four cell columns (q = lx + 2*ly) of two
 z-adjacent bytes each; one unaligned 64-bit word per cell column holds the z-pairs of four
 blocks stacked on z, at any partition offset. Cells outside the box read as the table's
-``wall`` id, which never acts and never yields.
+``wall`` id, which never acts and never yields: a cell column beyond the x or y walls is a
+word of walls, and a word that reaches past the floor or the ceiling is read byte by byte.
+So blocks at the walls take the same two passes as the others.
 
 A block takes one of three paths (``paths`` counts them, for the benchmark):
 
-- NOTHING: no matter, or eight equal cells of an element that does not react with itself;
-- FALL: every top-layer voxel falls straight into the vacuum below it and no bottom-layer voxel
-  can act afterwards. The turn and candidate orders cannot change that result, so it needs no
-  random bits: the common case of a storm;
+- NOTHING: no matter, a resting one, or eight equal cells of an element that does not react
+  with itself;
+- FALL: each of its columns is empty, resting, or a voxel straight above vacuum whose chain
+  starts with gravity, and one at least falls (``column_class``). Each voxel's first rule finds
+  its own empty cell below, so the turn and candidate orders cannot change the result: it needs
+  no random bits. The common case of a storm;
 - GENERAL: the voxels take turns (``_block``), in the order the block's random bits give.
 
 Settled-tile cache: ``stable[tile]`` has bit ``p`` set when every block of partition ``p`` that
@@ -66,7 +70,6 @@ MATTER, FALLS_FIRST = 1, 2
 #: there.
 #: (Bits 0 and 4, so that four columns' classes pack into one byte: see _word_classes.)
 COLUMN_FALLS, COLUMN_SLOW = 1, 0x10
-_BOTTOM = 0x0F  # the bottom layer's cells in a mask of a block's eight
 
 
 class KernelTables(NamedTuple):
@@ -82,7 +85,6 @@ class KernelTables(NamedTuple):
     turn_masks: np.ndarray      # [row, order code, k]: k-th candidate mask of a turn
     turn_lengths: np.ndarray    # [row]: candidates of the row
     traits: np.ndarray          # [element]: MATTER, FALLS_FIRST
-    reach_bottom: np.ndarray    # [element]: masks it can try from the bottom layer (bit set)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
     size: int
@@ -93,7 +95,7 @@ def kernel_tables(table: ElementTable) -> KernelTables:
     """Compile an element table for the kernel."""
     turn_rows, turn_masks, turn_lengths = turn_lists(table.chains)
     traits = np.zeros(table.size, dtype=np.uint8)
-    reach_bottom = np.zeros(table.size, dtype=np.uint8)
+    reach_bottom = np.zeros(table.size, dtype=np.uint8)  # masks it can try from the bottom layer
     for e in table.elements:
         if e.id == 0:
             continue
@@ -119,7 +121,7 @@ def kernel_tables(table: ElementTable) -> KernelTables:
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
         turn_rows=turn_rows, turn_masks=turn_masks, turn_lengths=turn_lengths,
-        traits=traits, reach_bottom=reach_bottom, inert_uniform=table.inert_uniform,
+        traits=traits, inert_uniform=table.inert_uniform,
         column_class=column_class, size=table.size, wall=table.wall)
 
 
@@ -272,52 +274,8 @@ def _block(cells, rbits, tables, counts, g) -> bool:
 
 
 @jit_inline
-def _falls(cells, tables) -> int:
-    """The FALL path's test: the columns (bit q: column q) whose top voxel falls, if every
-    top-layer voxel falls straight into vacuum and no bottom-layer voxel can act afterwards;
-    -1 otherwise (0: nothing to do at all).
-
-    Exact whatever the turn order: each falling voxel's first rule, gravity, finds its own empty
-    cell below, which no other top voxel can take (they fall too); a bottom-layer voxel then has
-    only cells that a fall used or whose outcome is NOTHING."""
-    matter = 0
-    falls = 0
-    empty = 0
-    for lc in range(8):
-        t = tables.traits[cells[lc]]
-        matter |= np.int64(t & MATTER) << lc
-        falls |= np.int64((t >> 1) & 1) << lc
-        empty |= np.int64(cells[lc] == 0) << lc
-    top = matter >> 4
-    if top & ~((falls >> 4) & empty):
-        return -1  # a top voxel that does not start with gravity, or is held up
-    used = top | (top << 4)
-    bottom = matter & _BOTTOM
-    while bottom:
-        low = bottom & -bottom
-        bottom ^= low
-        c = _index_of_single_bit(low)
-        a = np.int64(cells[c])
-        reach = tables.reach_bottom[a]
-        for m in range(1, 8):
-            if _bit(reach, m) and not _bit(used, c ^ m) and \
-                    tables.action[a * tables.size + cells[c ^ m]] != NOTHING:
-                return -1
-    return top
-
-
-@jit_inline
-def _fall(cells, columns) -> None:
-    """Each top voxel of ``columns`` trades places with the vacuum below it."""
-    for q in range(4):
-        if _bit(columns, q):
-            cells[q] = cells[q + 4]
-            cells[q + 4] = 0
-
-
-@jit_inline
 def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
-    """One gathered block, in place: True if it changed."""
+    """One gathered block that the four-block pass left over, in place: True if it changed."""
     c0 = cells[0]
     uniform = True
     for lc in range(1, 8):
@@ -325,54 +283,86 @@ def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
     if uniform and tables.inert_uniform[c0]:
         paths[g, PATH_NOTHING] += 1
         return False
-    columns = _falls(cells, tables)
-    if columns >= 0:
-        paths[g, PATH_FALL if columns else PATH_NOTHING] += 1
-        _fall(cells, columns)
-        return columns != 0
     paths[g, PATH_GENERAL] += 1
     return _block(cells, keyed_bits(key, bx, by, bz), tables, counts, g)
 
 # -- moving cells between the grid and a block -------------------------------------------------
-# A block is four columns (q = lx + 2*ly), each a pair of z-adjacent bytes of the grid: a column
-# is read and written as one value, ``bottom | top << 8``.
+# A column of blocks is four cell columns (q = lx + 2*ly). Each is given by ``starts[q]``, the
+# flat index of its cell z = 0, or OUTSIDE for a column beyond the x or y walls, which reads as
+# walls and is never written. In a cell column one block's two cells are one value,
+# ``bottom | top << 8``, and four blocks' cells one 64-bit word; cells below and above the box
+# read as ``wall``.
+
+#: ``starts[q]`` of a cell column outside the box.
+OUTSIDE = -1
+#: A byte repeated in every byte of a word.
+_EVERY_BYTE = np.int64(0x0101010101010101)
 
 
 @jit_inline
-def _column_start(x0, y0, z0, q, ny, nz):
-    """Flat index of column q's bottom cell, for the block whose corner is (x0, y0, z0)."""
-    return ((x0 + (q & 1)) * ny + y0 + (q >> 1)) * nz + z0
+def _cell_column(x, y, nx, ny, nz):
+    """``starts[q]`` of the cell column at (x, y)."""
+    if 0 <= x < nx and 0 <= y < ny:
+        return (x * ny + y) * nz
+    return OUTSIDE
 
 
 @jit_inline
-def _in_box(x0, y0, q, nx, ny):
-    """Whether column q of the block at (x0, y0) lies inside the box on x and y."""
-    x, y = x0 + (q & 1), y0 + (q >> 1)
-    return 0 <= x < nx and 0 <= y < ny
+def _column_starts(x0, y0, nx, ny, nz):
+    """The four cell columns of the column of blocks whose corner is (x0, y0)."""
+    return (_cell_column(x0, y0, nx, ny, nz), _cell_column(x0 + 1, y0, nx, ny, nz),
+            _cell_column(x0, y0 + 1, nx, ny, nz), _cell_column(x0 + 1, y0 + 1, nx, ny, nz))
 
 
 @jit_inline
-def _load_column(flat, x0, y0, z0, q, nx, ny, nz, inside, wall):
-    """Column q of a block as ``bottom | top << 8``; cells outside the box read as ``wall``."""
-    i = _column_start(x0, y0, z0, q, ny, nz)
-    if inside:  # the common case, without bounds checks
-        return np.int64(flat[i]) | (np.int64(flat[i + 1]) << 8)
-    if not _in_box(x0, y0, q, nx, ny):
+def _load_pair(flat, start, z0, nz, wall):
+    """Cells z0 and z0 + 1 of a cell column (one block's column), as ``bottom | top << 8``."""
+    if start == OUTSIDE:
         return np.int64(wall) | (np.int64(wall) << 8)
-    bottom = flat[i] if z0 >= 0 else wall
-    top = flat[i + 1] if z0 + 1 < nz else wall
+    bottom = flat[start + z0] if z0 >= 0 else wall
+    top = flat[start + z0 + 1] if z0 + 1 < nz else wall
     return np.int64(bottom) | (np.int64(top) << 8)
 
 
 @jit_inline
-def _store_column(flat, x0, y0, z0, q, nx, ny, nz, inside, column) -> None:
-    """Column q of a block back into the grid (its cells inside the box)."""
-    i = _column_start(x0, y0, z0, q, ny, nz)
-    if inside or _in_box(x0, y0, q, nx, ny):
-        if inside or z0 >= 0:
-            flat[i] = column & 0xFF
-        if inside or z0 + 1 < nz:
-            flat[i + 1] = column >> 8
+def _store_pair(flat, start, z0, nz, pair) -> None:
+    """Write a block's column back (its cells inside the box)."""
+    if start == OUTSIDE:
+        return
+    if z0 >= 0:
+        flat[start + z0] = pair & 0xFF
+    if z0 + 1 < nz:
+        flat[start + z0 + 1] = pair >> 8
+
+
+@jit_inline
+def _load_word(flat, start, z0, nz, wall, at_floor_or_ceiling):
+    """Cells z0 .. z0 + 7 of a cell column (four blocks' columns) as one word, the lowest z in
+    the lowest byte: one unaligned load, or byte by byte where the word reaches past the box's
+    floor or ceiling (the caller says which, so that the common case has no test of z)."""
+    if start == OUTSIDE:
+        return np.int64(wall) * _EVERY_BYTE
+    if not at_floor_or_ceiling:
+        return load_word(flat, start + z0)
+    word = np.int64(0)
+    for k in range(8):
+        z = z0 + k
+        word |= np.int64(flat[start + z] if 0 <= z < nz else wall) << (8 * k)
+    return word
+
+
+@jit_inline
+def _store_word(flat, start, z0, nz, word, at_floor_or_ceiling) -> None:
+    """Write a word of ``_load_word`` back (its cells inside the box)."""
+    if start == OUTSIDE:
+        return
+    if not at_floor_or_ceiling:
+        store_word(flat, start + z0, word)
+        return
+    for k in range(8):
+        z = z0 + k
+        if 0 <= z < nz:
+            flat[start + z] = (word >> (8 * k)) & 0xFF
 
 
 @jit_inline
@@ -391,52 +381,20 @@ def _column_of(cells, q):
 
 
 @jit_inline
-def _work_columns(c0, c1, c2, c3, cells, key, bx, by, bz, tables, counts, paths, g):
-    """Work out one block given as its four columns: the new columns and whether it changed.
-
-    Each column is classed first (``column_class``): when each is empty, resting or a plain
-    fall, the fall is done on the columns themselves; otherwise the block's cells go through
-    ``_work_out``."""
-    k0, k1 = tables.column_class[c0], tables.column_class[c1]
-    k2, k3 = tables.column_class[c2], tables.column_class[c3]
-    kinds = k0 | k1 | k2 | k3
-    if kinds & COLUMN_SLOW:
-        _to_cells(cells, c0, c1, c2, c3)
-        changed = _work_out(cells, key, bx, by, bz, tables, counts, paths, g)
-        return (_column_of(cells, 0), _column_of(cells, 1), _column_of(cells, 2),
-                _column_of(cells, 3), changed)
-    if kinds & COLUMN_FALLS:
-        paths[g, PATH_FALL] += 1
-        # a falling column's top cell moves into its bottom one: one shift
-        return (c0 >> (8 * (k0 & COLUMN_FALLS)), c1 >> (8 * (k1 & COLUMN_FALLS)),
-                c2 >> (8 * (k2 & COLUMN_FALLS)), c3 >> (8 * (k3 & COLUMN_FALLS)), True)
-    paths[g, PATH_NOTHING] += 1
-    return c0, c1, c2, c3, False
-
-
-@jit_inline
-def _step_block(flat, cells, x0, y0, z0, nx, ny, nz, inside, key, bx, by, bz, tables, counts,
-                paths, g) -> bool:
-    """Read, work out and write back one block (any block, inside the box or not)."""
+def _step_block(flat, starts, z0, nz, cells, key, bx, by, bz, tables, counts, paths,
+                g) -> bool:
+    """Read, work out and write back the block from z0 of a column of blocks: True if it
+    changed."""
     wall = tables.wall
-    c0, c1, c2, c3, changed = _work_columns(
-        _load_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, wall),
-        _load_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, wall),
-        _load_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, wall),
-        _load_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, wall),
-        cells, key, bx, by, bz, tables, counts, paths, g)
-    if changed:
-        _store_column(flat, x0, y0, z0, 0, nx, ny, nz, inside, c0)
-        _store_column(flat, x0, y0, z0, 1, nx, ny, nz, inside, c1)
-        _store_column(flat, x0, y0, z0, 2, nx, ny, nz, inside, c2)
-        _store_column(flat, x0, y0, z0, 3, nx, ny, nz, inside, c3)
-    return changed
-
-
-@jit_inline
-def _put_column(word, j, column):
-    """``word`` with its j-th 16-bit column replaced."""
-    return (word & ~(np.int64(0xFFFF) << (16 * j))) | (column << (16 * j))
+    _to_cells(cells, _load_pair(flat, starts[0], z0, nz, wall),
+              _load_pair(flat, starts[1], z0, nz, wall),
+              _load_pair(flat, starts[2], z0, nz, wall),
+              _load_pair(flat, starts[3], z0, nz, wall))
+    if not _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
+        return False
+    for q in range(4):
+        _store_pair(flat, starts[q], z0, nz, _column_of(cells, q))
+    return True
 
 
 @jit_inline
@@ -482,35 +440,37 @@ def _count4(mask):
 
 
 @jit_inline
-def _step_four(flat, x0, y0, z0, ny, nz, tables):
-    """The fast part of blocks bz .. bz + 3 of one column of blocks, wholly inside the box: each
-    of the block column's four cell columns is one 64-bit word (four blocks' z-pairs).
+def _step_four(flat, starts, z0, nz, blocks, tables, at_floor_or_ceiling):
+    """The fast part of the four blocks from z0 of a column of blocks; the 4-bit mask
+    ``blocks`` says which of them to step (the others lie beyond the run of tiles).
 
-    The four blocks are classed together from their columns' classes; the blocks that are
-    empty, resting or plain falls (the common case) are done on the words, without a branch.
-    The others are left as they are, for ``_step_block``. Returns the 4-bit masks of the blocks
-    that fell and of those left over (bit j: block bz + j)."""
-    i0 = _column_start(x0, y0, z0, 0, ny, nz)
-    i1 = _column_start(x0, y0, z0, 1, ny, nz)
-    i2 = _column_start(x0, y0, z0, 2, ny, nz)
-    i3 = _column_start(x0, y0, z0, 3, ny, nz)
-    w0, w1 = load_word(flat, i0), load_word(flat, i1)
-    w2, w3 = load_word(flat, i2), load_word(flat, i3)
+    Each of the block column's four cell columns is one word (_load_word). The blocks are
+    classed from their columns' classes; the blocks that are empty, resting or plain falls (the
+    common case) are done on the words, without a branch per block. The others are left as they
+    are, for ``_step_block``. Returns the 4-bit masks of the blocks that fell and of those left
+    over (bit j: block j of the four)."""
+    wall = tables.wall
+    edge = at_floor_or_ceiling
+    w0 = _load_word(flat, starts[0], z0, nz, wall, edge)
+    w1 = _load_word(flat, starts[1], z0, nz, wall, edge)
+    w2 = _load_word(flat, starts[2], z0, nz, wall, edge)
+    w3 = _load_word(flat, starts[3], z0, nz, wall, edge)
     if (w0 | w1 | w2 | w3) == 0:  # four empty blocks (air above a landscape): nothing to do
         return 0, 0
     cc = tables.column_class
     k0, k1 = _word_classes(w0, cc), _word_classes(w1, cc)
     k2, k3 = _word_classes(w2, cc), _word_classes(w3, cc)
-    slow = (k0 | k1 | k2 | k3) >> 4  # blocks with a column that may do anything else
-    fast = ~slow & 0xF
+    slow = ((k0 | k1 | k2 | k3) >> 4) & blocks  # blocks with a column that may do anything else
+    fast = ~slow & blocks
     f0, f1, f2, f3 = k0 & fast, k1 & fast, k2 & fast, k3 & fast  # falling columns
     falls = f0 | f1 | f2 | f3
     if falls:
-        store_word(flat, i0, _fall_word(w0, f0))
-        store_word(flat, i1, _fall_word(w1, f1))
-        store_word(flat, i2, _fall_word(w2, f2))
-        store_word(flat, i3, _fall_word(w3, f3))
+        _store_word(flat, starts[0], z0, nz, _fall_word(w0, f0), edge)
+        _store_word(flat, starts[1], z0, nz, _fall_word(w1, f1), edge)
+        _store_word(flat, starts[2], z0, nz, _fall_word(w2, f2), edge)
+        _store_word(flat, starts[3], z0, nz, _fall_word(w3, f3), edge)
     return falls, slow
+
 
 # -- walking the world -------------------------------------------------------------------------
 
@@ -554,12 +514,10 @@ def _highest_bit(mask):
 
 @jit_inline
 def _touch(touched, z_lo, z_hi, nz, code):
-    """Add ``code`` (a _neighbour_code, or 0) to ``touched[tz]`` for the tiles on z within one
-    cell of the cells z_lo .. z_hi: at most ten cells, so three tiles; without a branch."""
-    t_lo, t_hi = max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE
-    touched[t_lo] |= code
-    touched[min(t_lo + 1, t_hi)] |= code
-    touched[t_hi] |= code
+    """Add ``code`` (a _neighbour_code) to ``touched[tz]`` for the tiles on z within one cell of
+    the cells z_lo .. z_hi."""
+    for tz in range(max(z_lo - 1, 0) // TILE, min(z_hi + 1, nz - 1) // TILE + 1):
+        touched[tz] |= code
 
 
 @jit_inline
@@ -575,53 +533,50 @@ def _flag_touched(dirty, touched, tx, ty) -> None:
 
 
 @jit_inline
-def _step_block_column(flat, cells, leftover, touched, tx, ty, x0, y0, bx, by, bz0, bz1,
-                       inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g):
-    """Blocks bz0 .. bz1 - 1 of the column of blocks at (x0, y0), in two passes: the fast part
-    of each run of four (``_step_four``) and the blocks at the ends one by one; then the blocks
-    the fast part left over. Keeping the branchy general path out of the first loop keeps that
-    loop short and its branches predictable. The tiles a change touched get the column's
-    _neighbour_code in ``touched`` (see _touch); the code is worked out at the first change
-    (most columns of blocks of an awake tile change nothing, and it is 0 until then).
+def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1, offsets,
+                       shape, key, tables, counts, paths, g):
+    """Blocks bz0 .. bz1 - 1 of the column of blocks (bx, by), in two passes: the fast part of
+    each four (``_step_four``), then the blocks it left over one by one. Keeping the branchy
+    general path out of the first loop keeps that loop short and its branches predictable.
+
+    The cells that changed are kept as one range on z, in registers (a store per change would
+    cost more than the step of a falling block); at the end the tiles within one cell of it get
+    the column's _neighbour_code in ``touched``. The range may take in unchanged cells between
+    two changes: it wakes tiles that did not need it, which is safe.
 
     Returns the blocks that fell and the blocks that took the nothing path in the first pass."""
+    ox, oy, oz = offsets
+    nx, ny, nz = shape
+    x0, y0 = 2 * bx - ox, 2 * by - oy
+    starts = _column_starts(x0, y0, nx, ny, nz)
     n_fall = 0
     n_nothing = 0
     n_left = 0
-    code = np.uint16(0)
-    bz = bz0
-    while bz < bz1:
+    z_lo, z_hi = nz, -1  # the cells that changed lie in z_lo .. z_hi
+    for bz in range(bz0, bz1, 4):
         z0 = 2 * bz - oz
-        if inside_xy and z0 >= 0 and z0 + 8 <= nz and bz + 4 <= bz1:
-            falls, slow = _step_four(flat, x0, y0, z0, ny, nz, tables)
-            for j in range(4):  # note the left-over blocks, without a branch
-                leftover[n_left] = bz + j
-                n_left += (slow >> j) & 1
-            f = _count4(falls)
-            n_fall += f
-            n_nothing += 4 - f - _count4(slow)
-            if falls:
-                if code == 0:
-                    code = _neighbour_code(x0, y0, tx, ty, nx, ny)
-                first = _index_of_single_bit(falls & -falls)
-                _touch(touched, z0 + 2 * first, z0 + 2 * _highest_bit(falls) + 1, nz, code)
-            bz += 4
+        n = min(4, bz1 - bz)  # the run may end inside these four
+        if z0 >= 0 and z0 + 8 <= nz:
+            falls, slow = _step_four(flat, starts, z0, nz, (1 << n) - 1, tables, False)
         else:
-            if _step_block(flat, cells, x0, y0, z0, nx, ny, nz,
-                           inside_xy and z0 >= 0 and z0 + 1 < nz, key, bx, by, bz, tables,
-                           counts, paths, g):
-                if code == 0:
-                    code = _neighbour_code(x0, y0, tx, ty, nx, ny)
-                _touch(touched, z0, z0 + 1, nz, code)
-            bz += 1
+            falls, slow = _step_four(flat, starts, z0, nz, (1 << n) - 1, tables, True)
+        for j in range(4):  # note the left-over blocks, without a branch
+            leftover[n_left] = bz + j
+            n_left += (slow >> j) & 1
+        f = _count4(falls)
+        n_fall += f
+        n_nothing += n - f - _count4(slow)
+        if falls:
+            z_lo = min(z_lo, z0 + 2 * _index_of_single_bit(falls & -falls))
+            z_hi = max(z_hi, z0 + 2 * _highest_bit(falls) + 1)
     for n in range(n_left):
         bz = leftover[n]
         z0 = 2 * bz - oz
-        if _step_block(flat, cells, x0, y0, z0, nx, ny, nz, True, key, bx, by, bz, tables,
-                       counts, paths, g):
-            if code == 0:
-                code = _neighbour_code(x0, y0, tx, ty, nx, ny)
-            _touch(touched, z0, z0 + 1, nz, code)
+        if _step_block(flat, starts, z0, nz, cells, key, bx, by, bz, tables, counts, paths, g):
+            z_lo = min(z_lo, z0)
+            z_hi = max(z_hi, z0 + 1)
+    if z_hi >= 0:
+        _touch(touched, z_lo, z_hi, nz, _neighbour_code(x0, y0, tx, ty, nx, ny))
     return n_fall, n_nothing
 
 
@@ -659,13 +614,10 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                 bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
                 tz = run_end
                 for bx in range(bx0, bx1):
-                    x0 = 2 * bx - ox
                     for by in range(by0, by1):
-                        y0 = 2 * by - oy
-                        inside_xy = x0 >= 0 and y0 >= 0 and x0 + 1 < nx and y0 + 1 < ny
                         n_fall, n_nothing = _step_block_column(
-                            flat, cells, leftover, touched, tx, ty, x0, y0, bx, by, bz0, bz1,
-                            inside_xy, oz, nx, ny, nz, key, tables, counts, paths, g)
+                            flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
+                            (ox, oy, oz), (nx, ny, nz), key, tables, counts, paths, g)
                         fall_blocks += n_fall
                         nothing_blocks += n_nothing
             if use_stable:
