@@ -83,6 +83,24 @@ def assert_equals_reference_every_step(table, shape, fill, seed, steps=60):
     assert sim.balanced()
 
 
+@pytest.fixture(scope="module")
+def high_id_table():
+    """The default table plus a user element of id 200: the walls' id is then 201, and words of
+    cells hold bytes >= 128 (the kernel's signed 64-bit words must not care)."""
+    import yaml
+    document = yaml.safe_load(ELEMENTS.read_text())
+    document["elements"].append({"id": 200, "name": "oil", "state": "liquid", "density": 1.5,
+                                 "rules": ["gravity", "slide", "flow"], "color": [90, 70, 20]})
+    return element_table_from_dict(document, source="high id table")
+
+
+@pytest.mark.parametrize("shape, seed", [((9, 6, 20), 51), ((3, 5, 4), 52)])
+def test_high_element_ids_equal_reference(high_id_table, shape, seed):
+    # (3, 5, 4): every word of a cell column reaches past the floor or the ceiling
+    assert high_id_table.wall >= 128
+    assert_equals_reference_every_step(high_id_table, shape, 0.5, seed, steps=40)
+
+
 def test_user_element_equals_reference(oil_table):
     reference = Reference(oil_table)
     sim = make_sim(random_grid((7, 6, 8), oil_table, 0.6, 9), oil_table, seed=9)

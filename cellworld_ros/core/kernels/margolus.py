@@ -23,8 +23,8 @@ So blocks at the walls take the same two passes as the others.
 
 A block takes one of three paths (``paths`` counts them, for the benchmark):
 
-- NOTHING: no matter, a resting one, or eight equal cells of an element that does not react
-  with itself;
+- NOTHING: every column empty or resting (at the bottom, a voxel that cannot act from there),
+  or eight equal cells of an element that does not react with itself;
 - FALL: each of its columns is empty, resting, or a voxel straight above vacuum whose chain
   starts with gravity, and one at least falls (``column_class``). Each voxel's first rule finds
   its own empty cell below, so the turn and candidate orders cannot change the result: it needs
@@ -84,7 +84,7 @@ class KernelTables(NamedTuple):
     turn_rows: np.ndarray       # [element, layer]: its row of the turn lists (turn_lists)
     turn_masks: np.ndarray      # [row, order code, k]: k-th candidate mask of a turn
     turn_lengths: np.ndarray    # [row]: candidates of the row
-    traits: np.ndarray          # [element]: MATTER, FALLS_FIRST
+    traits: np.ndarray          # [element]: MATTER (FALLS_FIRST only builds column_class)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
     size: int
@@ -295,8 +295,6 @@ def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
 
 #: ``starts[q]`` of a cell column outside the box.
 OUTSIDE = -1
-#: A byte repeated in every byte of a word.
-_EVERY_BYTE = np.int64(0x0101010101010101)
 
 
 @jit_inline
@@ -312,6 +310,15 @@ def _column_starts(x0, y0, nx, ny, nz):
     """The four cell columns of the column of blocks whose corner is (x0, y0)."""
     return (_cell_column(x0, y0, nx, ny, nz), _cell_column(x0 + 1, y0, nx, ny, nz),
             _cell_column(x0, y0 + 1, nx, ny, nz), _cell_column(x0 + 1, y0 + 1, nx, ny, nz))
+
+
+@jit_inline
+def _every_byte(byte):
+    """A word with ``byte`` in each of its eight bytes (shifts: a multiply would overflow the
+    signed word for a byte >= 128)."""
+    word = np.int64(byte) | (np.int64(byte) << 8)
+    word |= word << 16
+    return word | (word << 32)
 
 
 @jit_inline
@@ -336,12 +343,12 @@ def _store_pair(flat, start, z0, nz, pair) -> None:
 
 
 @jit_inline
-def _load_word(flat, start, z0, nz, wall, at_floor_or_ceiling):
+def _read_word(flat, start, z0, nz, wall, at_floor_or_ceiling):
     """Cells z0 .. z0 + 7 of a cell column (four blocks' columns) as one word, the lowest z in
     the lowest byte: one unaligned load, or byte by byte where the word reaches past the box's
     floor or ceiling (the caller says which, so that the common case has no test of z)."""
     if start == OUTSIDE:
-        return np.int64(wall) * _EVERY_BYTE
+        return _every_byte(wall)
     if not at_floor_or_ceiling:
         return load_word(flat, start + z0)
     word = np.int64(0)
@@ -352,8 +359,8 @@ def _load_word(flat, start, z0, nz, wall, at_floor_or_ceiling):
 
 
 @jit_inline
-def _store_word(flat, start, z0, nz, word, at_floor_or_ceiling) -> None:
-    """Write a word of ``_load_word`` back (its cells inside the box)."""
+def _write_word(flat, start, z0, nz, word, at_floor_or_ceiling) -> None:
+    """Write a word of ``_read_word`` back (its cells inside the box)."""
     if start == OUTSIDE:
         return
     if not at_floor_or_ceiling:
@@ -418,7 +425,7 @@ def _lanes(blocks):
     """A word mask covering the 16-bit columns of the blocks in the 4-bit mask ``blocks``: bit j
     is spread to bits 16j .. 16j + 15 (the four bits land 16 apart; times 0xFFFF fills each)."""
     spread = (blocks & 1) | ((blocks & 2) << 15) | ((blocks & 4) << 30) | ((blocks & 8) << 45)
-    return spread * 0xFFFF
+    return (spread << 16) - spread  # spread * 0xFFFF, without a signed multiply that overflows
 
 
 #: The bottom cell of each 16-bit column of a word.
@@ -442,19 +449,20 @@ def _count4(mask):
 @jit_inline
 def _step_four(flat, starts, z0, nz, blocks, tables, at_floor_or_ceiling):
     """The fast part of the four blocks from z0 of a column of blocks; the 4-bit mask
-    ``blocks`` says which of them to step (the others lie beyond the run of tiles).
+    ``blocks`` says which of them to step (the others lie beyond the run of tiles, or beyond
+    the box's ceiling).
 
-    Each of the block column's four cell columns is one word (_load_word). The blocks are
+    Each of the block column's four cell columns is one word (_read_word). The blocks are
     classed from their columns' classes; the blocks that are empty, resting or plain falls (the
     common case) are done on the words, without a branch per block. The others are left as they
     are, for ``_step_block``. Returns the 4-bit masks of the blocks that fell and of those left
     over (bit j: block j of the four)."""
     wall = tables.wall
     edge = at_floor_or_ceiling
-    w0 = _load_word(flat, starts[0], z0, nz, wall, edge)
-    w1 = _load_word(flat, starts[1], z0, nz, wall, edge)
-    w2 = _load_word(flat, starts[2], z0, nz, wall, edge)
-    w3 = _load_word(flat, starts[3], z0, nz, wall, edge)
+    w0 = _read_word(flat, starts[0], z0, nz, wall, edge)
+    w1 = _read_word(flat, starts[1], z0, nz, wall, edge)
+    w2 = _read_word(flat, starts[2], z0, nz, wall, edge)
+    w3 = _read_word(flat, starts[3], z0, nz, wall, edge)
     if (w0 | w1 | w2 | w3) == 0:  # four empty blocks (air above a landscape): nothing to do
         return 0, 0
     cc = tables.column_class
@@ -465,10 +473,10 @@ def _step_four(flat, starts, z0, nz, blocks, tables, at_floor_or_ceiling):
     f0, f1, f2, f3 = k0 & fast, k1 & fast, k2 & fast, k3 & fast  # falling columns
     falls = f0 | f1 | f2 | f3
     if falls:
-        _store_word(flat, starts[0], z0, nz, _fall_word(w0, f0), edge)
-        _store_word(flat, starts[1], z0, nz, _fall_word(w1, f1), edge)
-        _store_word(flat, starts[2], z0, nz, _fall_word(w2, f2), edge)
-        _store_word(flat, starts[3], z0, nz, _fall_word(w3, f3), edge)
+        _write_word(flat, starts[0], z0, nz, _fall_word(w0, f0), edge)
+        _write_word(flat, starts[1], z0, nz, _fall_word(w1, f1), edge)
+        _write_word(flat, starts[2], z0, nz, _fall_word(w2, f2), edge)
+        _write_word(flat, starts[3], z0, nz, _fall_word(w3, f3), edge)
     return falls, slow
 
 
@@ -544,7 +552,7 @@ def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
     the column's _neighbour_code in ``touched``. The range may take in unchanged cells between
     two changes: it wakes tiles that did not need it, which is safe.
 
-    Returns the blocks that fell and the blocks that took the nothing path in the first pass."""
+    Returns how many blocks fell and how many took the nothing path in the first pass."""
     ox, oy, oz = offsets
     nx, ny, nz = shape
     x0, y0 = 2 * bx - ox, 2 * by - oy
@@ -555,17 +563,20 @@ def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
     z_lo, z_hi = nz, -1  # the cells that changed lie in z_lo .. z_hi
     for bz in range(bz0, bz1, 4):
         z0 = 2 * bz - oz
-        n = min(4, bz1 - bz)  # the run may end inside these four
+        in_run = min(4, bz1 - bz)  # the run may end inside these four
+        blocks = (1 << in_run) - 1
+        # two calls that differ in a constant: each inlined copy is compiled for its case, and
+        # the common one has no test of z per word
         if z0 >= 0 and z0 + 8 <= nz:
-            falls, slow = _step_four(flat, starts, z0, nz, (1 << n) - 1, tables, False)
+            falls, slow = _step_four(flat, starts, z0, nz, blocks, tables, False)
         else:
-            falls, slow = _step_four(flat, starts, z0, nz, (1 << n) - 1, tables, True)
-        for j in range(4):  # note the left-over blocks, without a branch
-            leftover[n_left] = bz + j
+            falls, slow = _step_four(flat, starts, z0, nz, blocks, tables, True)
+        for j in range(4):  # note the left-over blocks without a branch (an entry is written
+            leftover[n_left] = bz + j  # for each of the four, and kept only for a slow one)
             n_left += (slow >> j) & 1
         f = _count4(falls)
         n_fall += f
-        n_nothing += n - f - _count4(slow)
+        n_nothing += in_run - f - _count4(slow)
         if falls:
             z_lo = min(z_lo, z0 + 2 * _index_of_single_bit(falls & -falls))
             z_hi = max(z_hi, z0 + 2 * _highest_bit(falls) + 1)
