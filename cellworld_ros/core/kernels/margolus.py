@@ -322,24 +322,31 @@ def _every_byte(byte):
 
 
 @jit_inline
+def _read_cell(flat, start, z, nz, wall):
+    """Cell z of a cell column; ``wall`` outside the box."""
+    if start == OUTSIDE or not 0 <= z < nz:
+        return np.int64(wall)
+    return np.int64(flat[start + z])
+
+
+@jit_inline
+def _write_cell(flat, start, z, nz, value) -> None:
+    """Write the low byte of ``value`` into cell z of a cell column, if it lies inside the box."""
+    if start != OUTSIDE and 0 <= z < nz:
+        flat[start + z] = value & 0xFF
+
+
+@jit_inline
 def _load_pair(flat, start, z0, nz, wall):
     """Cells z0 and z0 + 1 of a cell column (one block's column), as ``bottom | top << 8``."""
-    if start == OUTSIDE:
-        return np.int64(wall) | (np.int64(wall) << 8)
-    bottom = flat[start + z0] if z0 >= 0 else wall
-    top = flat[start + z0 + 1] if z0 + 1 < nz else wall
-    return np.int64(bottom) | (np.int64(top) << 8)
+    return _read_cell(flat, start, z0, nz, wall) | (_read_cell(flat, start, z0 + 1, nz, wall) << 8)
 
 
 @jit_inline
 def _store_pair(flat, start, z0, nz, pair) -> None:
     """Write a block's column back (its cells inside the box)."""
-    if start == OUTSIDE:
-        return
-    if z0 >= 0:
-        flat[start + z0] = pair & 0xFF
-    if z0 + 1 < nz:
-        flat[start + z0 + 1] = pair >> 8
+    _write_cell(flat, start, z0, nz, pair)
+    _write_cell(flat, start, z0 + 1, nz, pair >> 8)
 
 
 @jit_inline
@@ -353,8 +360,7 @@ def _read_word(flat, start, z0, nz, wall, at_floor_or_ceiling):
         return load_word(flat, start + z0)
     word = np.int64(0)
     for k in range(8):
-        z = z0 + k
-        word |= np.int64(flat[start + z] if 0 <= z < nz else wall) << (8 * k)
+        word |= _read_cell(flat, start, z0 + k, nz, wall) << (8 * k)
     return word
 
 
@@ -367,9 +373,7 @@ def _write_word(flat, start, z0, nz, word, at_floor_or_ceiling) -> None:
         store_word(flat, start + z0, word)
         return
     for k in range(8):
-        z = z0 + k
-        if 0 <= z < nz:
-            flat[start + z] = (word >> (8 * k)) & 0xFF
+        _write_cell(flat, start, z0 + k, nz, word >> (8 * k))
 
 
 @jit_inline
@@ -628,7 +632,7 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                     for by in range(by0, by1):
                         n_fall, n_nothing = _step_block_column(
                             flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
-                            (ox, oy, oz), (nx, ny, nz), key, tables, counts, paths, g)
+                            offsets, grid.shape, key, tables, counts, paths, g)
                         fall_blocks += n_fall
                         nothing_blocks += n_nothing
             if use_stable:
