@@ -23,13 +23,15 @@ So blocks at the walls take the same two passes as the others.
 
 A block takes one of three paths (``paths`` counts them, for the benchmark):
 
-- NOTHING: every column empty or resting (at the bottom, a voxel that cannot act from there),
-  or eight equal cells of an element that does not react with itself;
+- NOTHING: every column empty or resting (at the bottom, a voxel that cannot act from there;
+  on the floor, a voxel whose rules try only cells below), or eight equal cells of an element
+  that does not react with itself;
 - FALL: each of its columns is empty, resting, or a voxel straight above vacuum whose chain
   starts with gravity, and one at least falls (``column_class``). Each voxel's first rule finds
   its own empty cell below, so the turn and candidate orders cannot change the result: it needs
   no random bits. The common case of a storm;
-- GENERAL: the voxels take turns (``_block``), in the order the block's random bits give.
+- GENERAL: the voxels take turns (``_block``), in the order the block's random bits give; a
+  voxel that acts on no kind of cell the block holds skips its turn.
 
 Settled-tile cache: ``stable[tile]`` has bit ``p`` set when every block of partition ``p`` that
 touches the tile is known not to change. Such blocks are skipped. A change of any cell clears
@@ -87,8 +89,14 @@ class KernelTables(NamedTuple):
     traits: np.ndarray          # [element]: MATTER (FALLS_FIRST only builds column_class)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
+    kinds: np.ndarray           # [element]: its bit in a set of kinds (_kind_sets)
+    acts_on: np.ndarray         # [element]: the kinds of target it moves into, swaps or reacts with
     size: int
     wall: int
+
+
+#: The masks (as a bit set, like rules.reach) of the cells in a voxel's own layer.
+_SAME_LAYER = sum(1 << m for m in range(8) if not m & rules.Z)
 
 
 def kernel_tables(table: ElementTable) -> KernelTables:
@@ -96,6 +104,7 @@ def kernel_tables(table: ElementTable) -> KernelTables:
     turn_rows, turn_masks, turn_lengths = turn_lists(table.chains)
     traits = np.zeros(table.size, dtype=np.uint8)
     reach_bottom = np.zeros(table.size, dtype=np.uint8)  # masks it can try from the bottom layer
+    only_down = np.zeros(table.size, dtype=np.bool_)  # from the top layer it tries only cells below
     for e in table.elements:
         if e.id == 0:
             continue
@@ -106,6 +115,8 @@ def kernel_tables(table: ElementTable) -> KernelTables:
         for name in e.rules:
             if not rules.BY_NAME[name].top_only:
                 reach_bottom[e.id] |= rules.reach(rules.BY_NAME[name])
+        only_down[e.id] = not any(rules.reach(rules.BY_NAME[name]) & _SAME_LAYER
+                                  for name in e.rules)
     column_class = np.full(1 << 16, COLUMN_SLOW, dtype=np.uint8)
     # a wall cell (outside the box) holds no matter, never acts and is never a target: in a
     # column it counts as vacuum that nothing falls into, so an edge block can take the fast way
@@ -117,12 +128,38 @@ def kernel_tables(table: ElementTable) -> KernelTables:
                 column_class[bottom | top << 8] = 0
             elif bottom == 0 and traits[top] & FALLS_FIRST:
                 column_class[bottom | top << 8] = COLUMN_FALLS
+            elif bottom == table.wall and only_down[top]:
+                # a wall below a voxel is the floor, so the whole bottom layer is walls: a
+                # voxel that tries only cells below rests there (sand on the floor)
+                column_class[bottom | top << 8] = 0
+    kinds, acts_on = _kind_sets(table)
     return KernelTables(
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
         turn_rows=turn_rows, turn_masks=turn_masks, turn_lengths=turn_lengths,
-        traits=traits, inert_uniform=table.inert_uniform,
-        column_class=column_class, size=table.size, wall=table.wall)
+        traits=traits, inert_uniform=table.inert_uniform, column_class=column_class,
+        kinds=kinds, acts_on=acts_on, size=table.size, wall=table.wall)
+
+
+def _kind(element: int) -> int:
+    """An element's bit in a set of kinds (one int64): bit ``id``, ids from 63 up sharing bit 63
+    (a shared bit only makes a set larger, which is safe)."""
+    return 1 << min(element, 63)
+
+
+def _kind_sets(table: ElementTable) -> tuple[np.ndarray, np.ndarray]:
+    """Per element, its kind (_kind) and the kinds of target it acts on (moves into, swaps or
+    reacts with). A voxel that acts on no kind its block holds skips its turn: trying every
+    candidate would find nothing (water among sand and water, for one). The block's kinds are
+    read once, before the turns: a cell that a transaction changed is used, so it is never a
+    target again, and every cell that may still be one holds what it held at the start."""
+    kinds = np.array([_kind(e) for e in range(table.size)], dtype=np.uint64)
+    acts_on = np.zeros(table.size, dtype=np.uint64)
+    for mover in range(table.size):
+        for target in range(table.size):
+            if table.action[mover, target] != NOTHING:
+                acts_on[mover] |= kinds[target]
+    return kinds.view(np.int64), acts_on.view(np.int64)
 
 
 #: In a turn list, the place of the scatter cell (mask 0 is never a candidate: it is the cell
@@ -193,24 +230,36 @@ def _square(i):
 
 
 @jit_inline
+def _cell(cells, c):
+    """Cell c of a block's word (byte c)."""
+    return (cells >> (8 * c)) & 0xFF
+
+
+@jit_inline
+def _with_cell(cells, c, value):
+    """The block's word with cell c set to ``value``."""
+    return (cells & ~(np.int64(0xFF) << (8 * c))) | (np.int64(value) << (8 * c))
+
+
+@jit_inline
 def _transact(cells, c, t, used, tables, counts, g):
-    """Try mover ``c`` on target ``t``; the new ``used`` mask, or -1 if nothing happened."""
+    """Try mover ``c`` on target ``t``: the block's new word and ``used`` mask, or the word and
+    -1 if nothing happened."""
     if _bit(used, t):
-        return -1
-    a = cells[c]
-    b = cells[t]
-    pair = np.int64(a) * tables.size + b
+        return cells, -1
+    a = _cell(cells, c)
+    b = _cell(cells, t)
+    pair = a * tables.size + b
     act = tables.action[pair]
     if act == NOTHING:
-        return -1
+        return cells, -1
     if act == REACT:
-        cells[c] = tables.product_mover[pair]
-        cells[t] = tables.product_target[pair]
+        cells = _with_cell(_with_cell(cells, c, tables.product_mover[pair]), t,
+                           tables.product_target[pair])
         counts[g, tables.reaction_index[pair]] += 1
     else:  # MOVE or SWAP: the two cells trade places
-        cells[t] = a
-        cells[c] = b
-    return used | (1 << c) | (1 << t)
+        cells = _with_cell(_with_cell(cells, c, b), t, a)
+    return cells, used | (1 << c) | (1 << t)
 
 
 @jit_inline
@@ -225,34 +274,43 @@ def _scatter_mask(r):
 
 @jit_inline
 def _turn(cells, c, used, order, scatter, tables, counts, g):
-    """Run cell c's rule chain; the new ``used`` mask (unchanged if nothing happened).
+    """Run cell c's rule chain: the block's new word and ``used`` mask (unchanged if nothing
+    happened).
 
     The chain is the cell's turn list (turn_lists) under the block's order code ``order``;
     ``scatter`` is the block's scatter cell mask (0: none)."""
-    row = tables.turn_rows[cells[c], c >> 2]
+    row = tables.turn_rows[_cell(cells, c), c >> 2]
     for n in range(tables.turn_lengths[row]):
         m = np.int64(tables.turn_masks[row, order, n])
         if m == SCATTER_HERE:
             if scatter == 0:
                 continue
             m = scatter
-        t = _transact(cells, c, c ^ m, used, tables, counts, g)
+        cells, t = _transact(cells, c, c ^ m, used, tables, counts, g)
         if t >= 0:
-            return t
-    return used
+            return cells, t
+    return cells, used
 
 
 @jit_inline
-def _block(cells, rbits, tables, counts, g) -> bool:
-    """The general path: the voxels take turns; True if any cell changed.
+def _block(cells, rbits, tables, counts, g):
+    """The general path: the voxels take turns; the block's new word, and whether a
+    transaction took place (a reaction may give back the cells it took: the block then fired
+    a reaction without changing, and its tiles must stay awake).
 
     Turn order: the top layer first (what falls moves first), each layer round the square from
     a random start, forwards or backwards; only cells holding matter take a turn, and a cell
-    already part of a transaction skips its turn."""
+    already part of a transaction skips its turn, as does a voxel that acts on no kind the
+    block holds (_kind_sets).
+
+    ``cells`` is the block as one word (_block_word): its cells stay in a register."""
     r = np.int64(rbits >> np.uint64(1))  # 63 random bits, as a signed integer
     occupied = 0
+    holds = 0  # the kinds of the block's cells
     for lc in range(8):
-        occupied |= np.int64(tables.traits[cells[lc]] & MATTER) << lc
+        e = _cell(cells, lc)
+        occupied |= np.int64(tables.traits[e] & MATTER) << lc
+        holds |= tables.kinds[e]
     used = 0
     order = (r >> PERM_SHIFT) % PERM_CODES
     scatter = _scatter_mask(r)
@@ -268,21 +326,19 @@ def _block(cells, rbits, tables, counts, g) -> bool:
             low = turns & -turns
             turns ^= low
             c = _square((start + _index_of_single_bit(low) * step) & 3) + 4 * layer
-            if not _bit(used, c):
-                used = _turn(cells, c, used, order, scatter, tables, counts, g)
-    return used != 0
+            if not _bit(used, c) and tables.acts_on[_cell(cells, c)] & holds:
+                cells, used = _turn(cells, c, used, order, scatter, tables, counts, g)
+    return cells, used != 0
 
 
 @jit_inline
-def _work_out(cells, key, bx, by, bz, tables, counts, paths, g) -> bool:
-    """One gathered block that the four-block pass left over, in place: True if it changed."""
-    c0 = cells[0]
-    uniform = True
-    for lc in range(1, 8):
-        uniform &= cells[lc] == c0
-    if uniform and tables.inert_uniform[c0]:
+def _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
+    """One block that the four-block pass left over, as a word: its new word, and whether it
+    changed (see _block)."""
+    c0 = cells & 0xFF
+    if cells == _every_byte(c0) and tables.inert_uniform[c0]:
         paths[g, PATH_NOTHING] += 1
-        return False
+        return cells, False
     paths[g, PATH_GENERAL] += 1
     return _block(cells, keyed_bits(key, bx, by, bz), tables, counts, g)
 
@@ -377,34 +433,33 @@ def _write_word(flat, start, z0, nz, word, at_floor_or_ceiling) -> None:
 
 
 @jit_inline
-def _to_cells(cells, c0, c1, c2, c3) -> None:
-    """Four columns into the eight cells of a block (local index lx + 2*ly + 4*lz)."""
-    cells[0], cells[4] = c0 & 0xFF, c0 >> 8
-    cells[1], cells[5] = c1 & 0xFF, c1 >> 8
-    cells[2], cells[6] = c2 & 0xFF, c2 >> 8
-    cells[3], cells[7] = c3 & 0xFF, c3 >> 8
+def _block_word(c0, c1, c2, c3):
+    """Four columns (``bottom | top << 8``) as a block's word: byte lc is cell lc (local index
+    lx + 2*ly + 4*lz), the bottom layer in the low four bytes."""
+    return ((c0 & 0xFF) | ((c1 & 0xFF) << 8) | ((c2 & 0xFF) << 16) | ((c3 & 0xFF) << 24)
+            | ((c0 >> 8) << 32) | ((c1 >> 8) << 40) | ((c2 >> 8) << 48) | ((c3 >> 8) << 56))
 
 
 @jit_inline
 def _column_of(cells, q):
-    """Column q of a block's eight cells, as ``bottom | top << 8``."""
-    return np.int64(cells[q]) | (np.int64(cells[q + 4]) << 8)
+    """Column q of a block's word, as ``bottom | top << 8``."""
+    return _cell(cells, q) | (_cell(cells, q + 4) << 8)
 
 
 @jit_inline
-def _step_block(flat, starts, z0, nz, cells, key, bx, by, bz, tables, counts, paths,
-                g) -> bool:
+def _step_block(flat, starts, z0, nz, key, bx, by, bz, tables, counts, paths, g) -> bool:
     """Read, work out and write back the block from z0 of a column of blocks: True if it
     changed."""
     wall = tables.wall
-    _to_cells(cells, _load_pair(flat, starts[0], z0, nz, wall),
-              _load_pair(flat, starts[1], z0, nz, wall),
-              _load_pair(flat, starts[2], z0, nz, wall),
-              _load_pair(flat, starts[3], z0, nz, wall))
-    if not _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
+    cells = _block_word(_load_pair(flat, starts[0], z0, nz, wall),
+                        _load_pair(flat, starts[1], z0, nz, wall),
+                        _load_pair(flat, starts[2], z0, nz, wall),
+                        _load_pair(flat, starts[3], z0, nz, wall))
+    after, changed = _work_out(cells, key, bx, by, bz, tables, counts, paths, g)
+    if not changed:
         return False
     for q in range(4):
-        _store_pair(flat, starts[q], z0, nz, _column_of(cells, q))
+        _store_pair(flat, starts[q], z0, nz, _column_of(after, q))
     return True
 
 
@@ -424,13 +479,15 @@ def _word_classes(word, column_class):
             | (np.int64(column_class[_column_in(word, 3)]) << 3))
 
 
-@jit_inline
-def _lanes(blocks):
-    """A word mask covering the 16-bit columns of the blocks in the 4-bit mask ``blocks``: bit j
-    is spread to bits 16j .. 16j + 15 (the four bits land 16 apart; times 0xFFFF fills each)."""
-    spread = (blocks & 1) | ((blocks & 2) << 15) | ((blocks & 4) << 30) | ((blocks & 8) << 45)
-    return (spread << 16) - spread  # spread * 0xFFFF, without a signed multiply that overflows
+def _lane_masks() -> np.ndarray:
+    """``[blocks]``: the word mask covering the 16-bit columns of the blocks in the 4-bit mask
+    ``blocks`` (bit j: bits 16j .. 16j + 15). A lookup: building it per word cost more."""
+    masks = [sum(0xFFFF << (16 * j) for j in range(4) if blocks >> j & 1) for blocks in range(16)]
+    return np.array(masks, dtype=np.uint64).view(np.int64)
 
+
+#: A constant table, frozen into the compiled kernel (no element table changes it).
+_LANES = _lane_masks()
 
 #: The bottom cell of each 16-bit column of a word.
 _BOTTOM_BYTES = np.int64(0x00FF00FF00FF00FF)
@@ -440,7 +497,7 @@ _BOTTOM_BYTES = np.int64(0x00FF00FF00FF00FF)
 def _fall_word(word, falling):
     """``word`` with the columns of blocks ``falling`` (4-bit mask) fallen: each such column is
     vacuum below a voxel, so its top byte moves into its bottom byte (a shift, no branch)."""
-    lanes = _lanes(falling)
+    lanes = _LANES[falling]
     return (word & ~lanes) | ((word >> 8) & _BOTTOM_BYTES & lanes)
 
 
@@ -545,7 +602,7 @@ def _flag_touched(dirty, touched, tx, ty) -> None:
 
 
 @jit_inline
-def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1, offsets,
+def _step_block_column(flat, leftover, touched, tx, ty, bx, by, bz0, bz1, offsets,
                        shape, key, tables, counts, paths, g):
     """Blocks bz0 .. bz1 - 1 of the column of blocks (bx, by), in two passes: the fast part of
     each four (``_step_four``), then the blocks it left over one by one. Keeping the branchy
@@ -562,7 +619,6 @@ def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
     x0, y0 = 2 * bx - ox, 2 * by - oy
     starts = _column_starts(x0, y0, nx, ny, nz)
     n_fall = 0
-    n_nothing = 0
     n_left = 0
     z_lo, z_hi = nz, -1  # the cells that changed lie in z_lo .. z_hi
     for bz in range(bz0, bz1, 4):
@@ -580,19 +636,18 @@ def _step_block_column(flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
             n_left += (slow >> j) & 1
         f = _count4(falls)
         n_fall += f
-        n_nothing += in_run - f - _count4(slow)
         if falls:
             z_lo = min(z_lo, z0 + 2 * _index_of_single_bit(falls & -falls))
             z_hi = max(z_hi, z0 + 2 * _highest_bit(falls) + 1)
     for n in range(n_left):
         bz = leftover[n]
         z0 = 2 * bz - oz
-        if _step_block(flat, starts, z0, nz, cells, key, bx, by, bz, tables, counts, paths, g):
+        if _step_block(flat, starts, z0, nz, key, bx, by, bz, tables, counts, paths, g):
             z_lo = min(z_lo, z0)
             z_hi = max(z_hi, z0 + 1)
     if z_hi >= 0:
         _touch(touched, z_lo, z_hi, nz, _neighbour_code(x0, y0, tx, ty, nx, ny))
-    return n_fall, n_nothing
+    return n_fall, (bz1 - bz0) - n_fall - n_left
 
 
 @jit_parallel
@@ -610,7 +665,6 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
     pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
     ncols = ntx * nty
     for g in prange(GROUPS):
-        cells = np.empty(8, dtype=np.uint8)
         leftover = np.empty(nbz + 4, dtype=np.int64)
         # tiles on z that changes touched in this column of tiles, by neighbour (_touch)
         touched = np.zeros(ntz, dtype=np.uint16)
@@ -631,7 +685,7 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                 for bx in range(bx0, bx1):
                     for by in range(by0, by1):
                         n_fall, n_nothing = _step_block_column(
-                            flat, cells, leftover, touched, tx, ty, bx, by, bz0, bz1,
+                            flat, leftover, touched, tx, ty, bx, by, bz0, bz1,
                             offsets, grid.shape, key, tables, counts, paths, g)
                         fall_blocks += n_fall
                         nothing_blocks += n_nothing
