@@ -84,8 +84,7 @@ class KernelTables(NamedTuple):
     product_target: np.ndarray  # after REACT: what the target's cell becomes
     reaction_index: np.ndarray  # after REACT: which reaction fired (for the ledger)
     turn_rows: np.ndarray       # [element, layer]: its row of the turn lists (turn_lists)
-    turn_masks: np.ndarray      # [row, order code, k]: k-th candidate mask of a turn
-    turn_lengths: np.ndarray    # [row]: candidates of the row
+    turn_words: np.ndarray      # [row, order code]: a turn's candidates, four bits each
     traits: np.ndarray          # [element]: MATTER (FALLS_FIRST only builds column_class)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
@@ -101,7 +100,7 @@ _SAME_LAYER = sum(1 << m for m in range(8) if not m & rules.Z)
 
 def kernel_tables(table: ElementTable) -> KernelTables:
     """Compile an element table for the kernel."""
-    turn_rows, turn_masks, turn_lengths = turn_lists(table.chains)
+    turn_rows, turn_words = turn_lists(table.chains)
     traits = np.zeros(table.size, dtype=np.uint8)
     reach_bottom = np.zeros(table.size, dtype=np.uint8)  # masks it can try from the bottom layer
     only_down = np.zeros(table.size, dtype=np.bool_)  # from the top layer it tries only cells below
@@ -136,7 +135,7 @@ def kernel_tables(table: ElementTable) -> KernelTables:
     return KernelTables(
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
-        turn_rows=turn_rows, turn_masks=turn_masks, turn_lengths=turn_lengths,
+        turn_rows=turn_rows, turn_words=turn_words,
         traits=traits, inert_uniform=table.inert_uniform, column_class=column_class,
         kinds=kinds, acts_on=acts_on, size=table.size, wall=table.wall)
 
@@ -162,19 +161,22 @@ def _kind_sets(table: ElementTable) -> tuple[np.ndarray, np.ndarray]:
     return kinds.view(np.int64), acts_on.view(np.int64)
 
 
-#: In a turn list, the place of the scatter cell (mask 0 is never a candidate: it is the cell
-#: itself).
-SCATTER_HERE = 0
+#: In a turn list, the place of the scatter cell (masks are 1 .. 7; 0 ends a list).
+SCATTER_HERE = 8
+#: Bits per candidate in a turn's word (the longest chain, every rule once, has 15 candidates).
+CANDIDATE_BITS = 4
 
 
-def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every candidate a voxel's turn tries, its rule chain flattened: the chain's rules in
     order, each rule's candidates in the block's order (rules.candidate_orders), a scattering
     rule's preceded by SCATTER_HERE; in the bottom layer without the top-only rules. The first
     candidate that moves or reacts ends the turn, as the first rule that does ends the chain.
 
     Elements with the same chain share a row: ``rows[element, layer]`` (layer 0 bottom, 1 top)
-    is its row of ``masks[row, order code, k]``, which holds ``lengths[row]`` candidates."""
+    is its row of ``words[row, order code]``, the list as one word: candidate k in bits
+    4k .. 4k + 3 (CANDIDATE_BITS), the first in the lowest bits, 0 after the last. A turn
+    shifts its candidates out of a register instead of loading each one."""
     orders, counts = rules.candidate_orders()
     flags = rules.rule_flags()
     rows = np.zeros((chains.shape[0], 2), dtype=np.int64)
@@ -197,13 +199,12 @@ def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             parts.append(orders[code, :, :counts[code]])
         parts_of[row] = np.concatenate(parts, axis=1) if parts else np.zeros(
             (rules.PERM_CODES, 0), dtype=np.uint8)
-    width = max(max(p.shape[1] for p in parts_of.values()), 1)
-    masks = np.zeros((len(lists), rules.PERM_CODES, width), dtype=np.uint8)
-    lengths = np.zeros(len(lists), dtype=np.int64)
+    words = np.zeros((len(lists), rules.PERM_CODES), dtype=np.int64)
     for row, part in parts_of.items():
-        masks[row, :, :part.shape[1]] = part
-        lengths[row] = part.shape[1]
-    return rows, masks, lengths
+        assert part.shape[1] * CANDIDATE_BITS < 64, "a turn's candidates fill one word"
+        for k in range(part.shape[1]):
+            words[row] |= part[:, k].astype(np.int64) << (CANDIDATE_BITS * k)
+    return rows, words
 
 # -- bit helpers -------------------------------------------------------------------------------
 
@@ -279,9 +280,10 @@ def _turn(cells, c, used, order, scatter, tables, counts, g):
 
     The chain is the cell's turn list (turn_lists) under the block's order code ``order``;
     ``scatter`` is the block's scatter cell mask (0: none)."""
-    row = tables.turn_rows[_cell(cells, c), c >> 2]
-    for n in range(tables.turn_lengths[row]):
-        m = np.int64(tables.turn_masks[row, order, n])
+    candidates = tables.turn_words[tables.turn_rows[_cell(cells, c), c >> 2], order]
+    while candidates:
+        m = candidates & 0xF
+        candidates >>= CANDIDATE_BITS
         if m == SCATTER_HERE:
             if scatter == 0:
                 continue
