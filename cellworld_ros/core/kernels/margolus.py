@@ -31,7 +31,7 @@ A block takes one of three paths (``paths`` counts them, for the benchmark):
   its own empty cell below, so the turn and candidate orders cannot change the result: it needs
   no random bits. The common case of a storm;
 - GENERAL: the voxels take turns (``_block``), in the order the block's random bits give; a
-  voxel that acts on no kind of cell the block holds skips its turn.
+  voxel that acts on none of the elements the block holds skips its turn.
 
 Settled-tile cache: ``stable[tile]`` has bit ``p`` set when every block of partition ``p`` that
 touches the tile is known not to change. Such blocks are skipped. A change of any cell clears
@@ -68,8 +68,8 @@ PATH_SLOTS = 8
 MATTER, FALLS_FIRST = 1, 2
 #: Classes of a block's column (``KernelTables.column_class``): its top voxel falls straight into
 #: the vacuum below (a fall needs no random bits); it may take part in anything else (the block
-#: goes the slow way). 0: empty (vacuum or walls), or a voxel at the bottom that cannot act from
-#: there.
+#: goes the slow way). 0: empty (vacuum or walls), a voxel at the bottom that cannot act from
+#: there, or a voxel on the floor that tries only the cells below it.
 #: (Bits 0 and 4, so that four columns' classes pack into one byte: see _word_classes.)
 COLUMN_FALLS, COLUMN_SLOW = 1, 0x10
 
@@ -88,8 +88,8 @@ class KernelTables(NamedTuple):
     traits: np.ndarray          # [element]: MATTER (FALLS_FIRST only builds column_class)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
-    kinds: np.ndarray           # [element]: its bit in a set of kinds (_kind_sets)
-    acts_on: np.ndarray         # [element]: the kinds of target it moves into, swaps or reacts with
+    element_bits: np.ndarray    # [element]: its bit in a set of elements (_element_sets)
+    acts_on: np.ndarray         # [element]: the set of targets it moves into, swaps or reacts with
     size: int
     wall: int
 
@@ -131,37 +131,39 @@ def kernel_tables(table: ElementTable) -> KernelTables:
                 # a wall below a voxel is the floor, so the whole bottom layer is walls: a
                 # voxel that tries only cells below rests there (sand on the floor)
                 column_class[bottom | top << 8] = 0
-    kinds, acts_on = _kind_sets(table)
+    element_bits, acts_on = _element_sets(table)
     return KernelTables(
         action=table.action.ravel(), product_mover=table.product_mover.ravel(),
         product_target=table.product_target.ravel(), reaction_index=table.reaction_index.ravel(),
         turn_rows=turn_rows, turn_words=turn_words,
         traits=traits, inert_uniform=table.inert_uniform, column_class=column_class,
-        kinds=kinds, acts_on=acts_on, size=table.size, wall=table.wall)
+        element_bits=element_bits, acts_on=acts_on, size=table.size, wall=table.wall)
 
 
-def _kind(element: int) -> int:
-    """An element's bit in a set of kinds (one int64): bit ``id``, ids from 63 up sharing bit 63
-    (a shared bit only makes a set larger, which is safe)."""
+def _element_bit(element: int) -> int:
+    """An element's bit in a set of elements (one int64): bit ``id``; ids from 63 up share bit
+    63 (a shared bit only makes a set larger, which is safe: see _element_sets)."""
     return 1 << min(element, 63)
 
 
-def _kind_sets(table: ElementTable) -> tuple[np.ndarray, np.ndarray]:
-    """Per element, its kind (_kind) and the kinds of target it acts on (moves into, swaps or
-    reacts with). A voxel that acts on no kind its block holds skips its turn: trying every
-    candidate would find nothing (water among sand and water, for one). The block's kinds are
-    read once, before the turns: a cell that a transaction changed is used, so it is never a
-    target again, and every cell that may still be one holds what it held at the start."""
-    kinds = np.array([_kind(e) for e in range(table.size)], dtype=np.uint64)
+def _element_sets(table: ElementTable) -> tuple[np.ndarray, np.ndarray]:
+    """Per element, its bit (_element_bit) and the set of targets it acts on (moves into, swaps
+    or reacts with). A voxel that acts on none of the elements its block holds skips its turn:
+    trying every candidate would find nothing (water among sand and water, for one). The
+    block's set is read once, before the turns: a cell that took part in a transaction is used,
+    so it is never a target again, and every cell that may still be one holds what it held at
+    the start."""
+    element_bits = np.array([_element_bit(e) for e in range(table.size)], dtype=np.uint64)
     acts_on = np.zeros(table.size, dtype=np.uint64)
     for mover in range(table.size):
         for target in range(table.size):
             if table.action[mover, target] != NOTHING:
-                acts_on[mover] |= kinds[target]
-    return kinds.view(np.int64), acts_on.view(np.int64)
+                acts_on[mover] |= element_bits[target]
+    return element_bits.view(np.int64), acts_on.view(np.int64)
 
 
-#: In a turn list, the place of the scatter cell (masks are 1 .. 7; 0 ends a list).
+#: In a turn list, the place of the scatter cell: 8 is no mask (masks are 1 .. 7, and 0 ends a
+#: list).
 SCATTER_HERE = 8
 #: Bits per candidate in a turn's word (the longest chain, every rule once, has 15 candidates).
 CANDIDATE_BITS = 4
@@ -201,7 +203,9 @@ def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             (rules.PERM_CODES, 0), dtype=np.uint8)
     words = np.zeros((len(lists), rules.PERM_CODES), dtype=np.int64)
     for row, part in parts_of.items():
-        assert part.shape[1] * CANDIDATE_BITS < 64, "a turn's candidates fill one word"
+        if part.shape[1] * CANDIDATE_BITS >= 64:  # the top bit would shift the sign in
+            msg = f"a turn of {part.shape[1]} candidates does not fit one word"
+            raise ValueError(msg)
         for k in range(part.shape[1]):
             words[row] |= part[:, k].astype(np.int64) << (CANDIDATE_BITS * k)
     return rows, words
@@ -288,9 +292,9 @@ def _turn(cells, c, used, order, scatter, tables, counts, g):
             if scatter == 0:
                 continue
             m = scatter
-        cells, t = _transact(cells, c, c ^ m, used, tables, counts, g)
-        if t >= 0:
-            return cells, t
+        cells, now_used = _transact(cells, c, c ^ m, used, tables, counts, g)
+        if now_used >= 0:
+            return cells, now_used
     return cells, used
 
 
@@ -302,17 +306,17 @@ def _block(cells, rbits, tables, counts, g):
 
     Turn order: the top layer first (what falls moves first), each layer round the square from
     a random start, forwards or backwards; only cells holding matter take a turn, and a cell
-    already part of a transaction skips its turn, as does a voxel that acts on no kind the
-    block holds (_kind_sets).
+    already part of a transaction skips its turn, as does a voxel that acts on none of the
+    elements the block holds (_element_sets).
 
     ``cells`` is the block as one word (_block_word): its cells stay in a register."""
     r = np.int64(rbits >> np.uint64(1))  # 63 random bits, as a signed integer
     occupied = 0
-    holds = 0  # the kinds of the block's cells
+    holds = 0  # the set of the block's elements
     for lc in range(8):
         e = _cell(cells, lc)
         occupied |= np.int64(tables.traits[e] & MATTER) << lc
-        holds |= tables.kinds[e]
+        holds |= tables.element_bits[e]
     used = 0
     order = (r >> PERM_SHIFT) % PERM_CODES
     scatter = _scatter_mask(r)
@@ -335,8 +339,8 @@ def _block(cells, rbits, tables, counts, g):
 
 @jit_inline
 def _work_out(cells, key, bx, by, bz, tables, counts, paths, g):
-    """One block that the four-block pass left over, as a word: its new word, and whether it
-    changed (see _block)."""
+    """One block that the four-block pass left over, as a word: its new word, and whether a
+    transaction took place (see _block)."""
     c0 = cells & 0xFF
     if cells == _every_byte(c0) and tables.inert_uniform[c0]:
         paths[g, PATH_NOTHING] += 1
@@ -450,8 +454,8 @@ def _column_of(cells, q):
 
 @jit_inline
 def _step_block(flat, starts, z0, nz, key, bx, by, bz, tables, counts, paths, g) -> bool:
-    """Read, work out and write back the block from z0 of a column of blocks: True if it
-    changed."""
+    """Read, work out and write back the block from z0 of a column of blocks: True if a
+    transaction took place (its tiles must stay awake)."""
     wall = tables.wall
     cells = _block_word(_load_pair(flat, starts[0], z0, nz, wall),
                         _load_pair(flat, starts[1], z0, nz, wall),
