@@ -286,7 +286,7 @@ def _turn(cells, c, used, order, scatter, tables, counts, g):
     ``scatter`` is the block's scatter cell mask (0: none)."""
     candidates = tables.turn_words[tables.turn_rows[_cell(cells, c), c >> 2], order]
     while candidates:
-        m = candidates & 0xF
+        m = candidates & ((1 << CANDIDATE_BITS) - 1)
         candidates >>= CANDIDATE_BITS
         if m == SCATTER_HERE:
             if scatter == 0:
