@@ -6,7 +6,8 @@ walks the blocks and runs the turns:
 
     step_world: for each column of tiles, for each run of tiles that may change
         (settled tiles are skipped whole), for each column of blocks of the run
-        (_step_block_column), two passes:
+        (_step_block_column; the cells of the next one on x are prefetched meanwhile, as
+        _prefetch_blocks says why), two passes:
         1. four blocks at a time (_step_four): class them from their columns and do the
            empty, resting and plain-fall ones on the words themselves, without a branch per
            block; note the others;
@@ -52,7 +53,7 @@ from .. import rules
 from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_parallel
 from ..rng import keyed_bits
-from .words import load_word, store_word
+from .words import load_word, prefetch, store_word
 from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, TILE,
                      TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP)
 
@@ -656,6 +657,24 @@ def _step_block_column(flat, leftover, touched, tx, ty, bx, by, bz0, bz1, offset
     return n_fall, (bz1 - bz0) - n_fall - n_left
 
 
+@jit_inline
+def _prefetch_blocks(flat, bx, by0, by1, bz0, bz1, offsets, shape) -> None:
+    """Prefetch the cells of blocks bx, by0 .. by1 - 1, bz0 .. bz1 - 1: two x planes of the grid,
+    each one stretch of cell columns (z is contiguous, then y). The hardware prefetcher
+    follows a stretch once it is under way; asked all at once, its first lines arrive
+    together instead of one miss after another."""
+    ox, oy, oz = offsets
+    nx, ny, nz = shape
+    y_lo, y_hi = max(2 * by0 - oy, 0), min(2 * by1 - oy, ny)
+    z_lo, z_hi = max(2 * bz0 - oz, 0), min(2 * bz1 - oz, nz)
+    for x in range(max(2 * bx - ox, 0), min(2 * bx - ox + 2, nx)):
+        for y in range(y_lo, y_hi):
+            start = (x * ny + y) * nz
+            for i in range(start + z_lo, start + z_hi, 64):  # a cache line apart
+                prefetch(flat, i)
+            prefetch(flat, start + z_hi - 1)
+
+
 @jit_parallel
 def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths) -> None:
     """One step of the whole world under partition ``offsets`` (ox, oy, oz), in place.
@@ -688,7 +707,11 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                 bz0 = _tile_blocks(tz, oz, nbz)[0]
                 bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
                 tz = run_end
+                # the next x planes lie ny * nz cells ahead: fetch them a column of blocks early
+                _prefetch_blocks(flat, bx0, by0, by1, bz0, bz1, offsets, grid.shape)
                 for bx in range(bx0, bx1):
+                    if bx + 1 < bx1:
+                        _prefetch_blocks(flat, bx + 1, by0, by1, bz0, bz1, offsets, grid.shape)
                     for by in range(by0, by1):
                         n_fall, n_nothing = _step_block_column(
                             flat, leftover, touched, tx, ty, bx, by, bz0, bz1,

@@ -1,8 +1,9 @@
-"""Eight bytes of the grid as one 64-bit word, at any alignment.
+"""Eight bytes of the grid as one 64-bit word, at any alignment, and a prefetch hint.
 
 numba has no unaligned wide load of its own, and LLVM does not merge eight byte loads into one;
 these two intrinsics emit one ``load``/``store`` of an ``i64`` with alignment 1 (x86 is
-little-endian: the byte at the lowest address is the word's lowest byte)."""
+little-endian: the byte at the lowest address is the word's lowest byte). Nor has it a
+prefetch: ``prefetch`` emits ``llvm.prefetch``."""
 
 from __future__ import annotations
 
@@ -33,5 +34,23 @@ def store_word(typingctx, array, index, word):
         pointer = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
         value = context.cast(builder, args[2], sig.args[2], types.int64)
         builder.store(value, pointer, align=1)
+        return context.get_dummy_value()
+    return signature, codegen
+
+
+@intrinsic
+def prefetch(typingctx, array, index):
+    """Ask the CPU to bring the cache line of ``array[index]`` (uint8, contiguous) in, to be
+    written (``llvm.prefetch``: a hint; it never faults and changes no value)."""
+    signature = types.void(array, index)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        i32 = ir.IntType(32)
+        function = builder.module.declare_intrinsic(
+            "llvm.prefetch", fnty=ir.FunctionType(ir.VoidType(), [data.type, i32, i32, i32]))
+        write, keep_in_all_levels, data_cache = 1, 3, 1
+        builder.call(function, [builder.gep(data, [args[1]]), ir.Constant(i32, write),
+                                ir.Constant(i32, keep_in_all_levels), ir.Constant(i32, data_cache)])
         return context.get_dummy_value()
     return signature, codegen
