@@ -42,23 +42,31 @@ class Simulation:
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
-        """Advance ``steps`` steps."""
+        """Advance ``steps`` steps.
+
+        The Python around each kernel call is kept to a few statements (a small world's step
+        is tens of microseconds): the reactions of all the steps are booked once, at the end,
+        or where an exception stops the loop, so the ledger always matches the steps done."""
         w, t = self.world, self.table
-        for _ in range(steps):
-            self._counts[...] = 0
-            self._blocks_stepped += int(np.prod([(n + o + 1) // 2 for n, o in
-                                                 zip(w.shape, w.offsets)]))
-            margolus.step_world(
-                w.grid, w.offsets, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)),
-                self._tables, self._stable, self._dirty, self.skip_settled, self._counts,
-                self._paths)
-            if self.skip_settled:
-                margolus.settle_tiles(self._stable, self._dirty, partition_bit(w.offsets))
+        nx, ny, nz = w.shape
+        self._counts[...] = 0
+        try:
+            for _ in range(steps):
+                ox, oy, oz = w.offsets
+                self._blocks_stepped += ((nx + ox + 1) // 2) * ((ny + oy + 1) // 2) * (
+                    (nz + oz + 1) // 2)
+                margolus.step_world(
+                    w.grid, w.offsets, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)),
+                    self._tables, self._stable, self._dirty, self.skip_settled, self._counts,
+                    self._paths)
+                if self.skip_settled:
+                    margolus.settle_tiles(self._stable, self._dirty, partition_bit(w.offsets))
+                w.step += 1
+                w.offsets = next_offsets(w.seed, w.step, w.offsets)
+        finally:
             if t.reactions:
                 w.ledger.record_reactions(self._counts.sum(axis=0), t.reaction_consumes,
                                            t.reaction_produces)
-            w.step += 1
-            w.offsets = next_offsets(w.seed, w.step, w.offsets)
 
     def invalidate(self) -> None:
         """Forget every settled tile (after the grid was changed from outside)."""

@@ -40,6 +40,19 @@ def test_ledger_balances_after_every_step_and_every_random_edit(table):
     assert sim.world.ledger.produced.sum() > 0, "the scene should have reacted"
 
 
+def test_many_steps_in_one_call_book_every_reaction(table):
+    """step(n) books its reactions once, at the end: the same ledger as n calls of step()."""
+    at_once = make_sim(random_grid((16, 14, 12), table, 0.35, 8), table, seed=8)
+    one_by_one = make_sim(random_grid((16, 14, 12), table, 0.35, 8), table, seed=8)
+    at_once.step(300)
+    for _ in range(300):
+        one_by_one.step()
+    assert at_once.world.ledger.produced.sum() > 0, "the scene should have reacted"
+    assert at_once.balanced()
+    np.testing.assert_array_equal(at_once.world.ledger.produced, one_by_one.world.ledger.produced)
+    np.testing.assert_array_equal(at_once.world.ledger.consumed, one_by_one.world.ledger.consumed)
+
+
 def _run(grid, table, steps, threads, skip, seed=5):
     set_threads(threads)
     try:
