@@ -45,8 +45,9 @@ class Simulation:
         """Advance ``steps`` steps.
 
         The Python around each kernel call is kept to a few statements (a small world's step
-        is tens of microseconds): the reactions of all the steps are booked once, at the end,
-        or where an exception stops the loop, so the ledger always matches the steps done."""
+        is tens of microseconds): the reactions of all the steps are booked once, when the
+        call ends, so that every reaction the kernel fired is in the ledger even when an
+        exception ends the call early."""
         w, t = self.world, self.table
         nx, ny, nz = w.shape
         self._counts[...] = 0

@@ -659,10 +659,10 @@ def _step_block_column(flat, leftover, touched, tx, ty, bx, by, bz0, bz1, offset
 
 @jit_inline
 def _prefetch_blocks(flat, bx, by0, by1, bz0, bz1, offsets, shape) -> None:
-    """Prefetch the cells of blocks bx, by0 .. by1 - 1, bz0 .. bz1 - 1: two x planes of the grid,
-    each one stretch of cell columns (z is contiguous, then y). The hardware prefetcher
-    follows a stretch once it is under way; asked all at once, its first lines arrive
-    together instead of one miss after another."""
+    """Prefetch the cells of blocks bx, by0 .. by1 - 1, bz0 .. bz1 - 1: a stretch of cell
+    columns (z is contiguous, then y) on each of two x planes. The hardware prefetcher takes
+    up a stretch only after its first misses; asked for all at once, ahead of time, its lines
+    arrive together instead of one miss after another."""
     ox, oy, oz = offsets
     nx, ny, nz = shape
     y_lo, y_hi = max(2 * by0 - oy, 0), min(2 * by1 - oy, ny)
@@ -707,7 +707,9 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                 bz0 = _tile_blocks(tz, oz, nbz)[0]
                 bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
                 tz = run_end
-                # the next x planes lie ny * nz cells ahead: fetch them a column of blocks early
+                # the next column of blocks on x starts 2 * ny * nz cells on: each is asked for
+                # while the one before it is stepped (the first of a run just before, so that
+                # its lines at least arrive together)
                 _prefetch_blocks(flat, bx0, by0, by1, bz0, bz1, offsets, grid.shape)
                 for bx in range(bx0, bx1):
                     if bx + 1 < bx1:

@@ -41,7 +41,8 @@ def store_word(typingctx, array, index, word):
 @intrinsic
 def prefetch(typingctx, array, index):
     """Ask the CPU to bring the cache line of ``array[index]`` (uint8, contiguous) in, to be
-    written (``llvm.prefetch``: a hint; it never faults and changes no value)."""
+    written (``llvm.prefetch``: a hint; it never faults and changes no value). The intrinsic
+    is declared by its unsuffixed name, which LLVM maps to the pointer type's overload."""
     signature = types.void(array, index)
 
     def codegen(context, builder, sig, args):
