@@ -40,6 +40,11 @@ def set_threads(count: int) -> None:
     numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
 
 
+def threads() -> int:
+    """The number of threads parallel kernels called from this thread use."""
+    return numba.get_num_threads()
+
+
 def threading_layer() -> str:
     """The threading layer numba loaded (valid after the first parallel call)."""
     return numba.threading_layer()

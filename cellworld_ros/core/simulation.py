@@ -7,6 +7,7 @@ import numpy as np
 from . import edits
 from .elements import ElementTable
 from .errors import EditError
+from .jit import threads
 from .kernels import margolus
 from .ledger import count_elements, undefined_ids
 from .partition import next_offsets
@@ -51,6 +52,7 @@ class Simulation:
         w, t = self.world, self.table
         nx, ny, nz = w.shape
         self._counts[...] = 0
+        workers = threads()
         try:
             for _ in range(steps):
                 ox, oy, oz = w.offsets
@@ -59,7 +61,7 @@ class Simulation:
                 margolus.step_world(
                     w.grid, w.offsets, np.uint64(step_key(w.seed, w.step, DOMAIN_BLOCK)),
                     self._tables, self._stable, self._dirty, self.skip_settled, self._counts,
-                    self._paths)
+                    self._paths, workers)
                 if self.skip_settled:
                     margolus.settle_tiles(self._stable, self._dirty, partition_bit(w.offsets))
                 w.step += 1

@@ -83,6 +83,22 @@ def test_bit_identical_with_one_or_two_threads_and_with_or_without_skipping(tabl
             assert a == b, f"runs diverge at step {step}"
 
 
+@pytest.mark.parametrize("workers", [1, 3, 5, 64, 100])
+def test_same_world_whatever_the_number_of_workers(table, monkeypatch, workers):
+    """The kernel's workers split the groups of tiles among them (and take over what another
+    has left): the world never depends on how many there are, fewer or more than threads."""
+    from cellworld_ros.core import simulation
+    grid = random_grid((72, 68, 20), table, 0.3, 12)  # 9 x 9 columns of tiles: > GROUPS
+    reference = make_sim(grid, table, seed=6)
+    reference.step(60)
+    monkeypatch.setattr(simulation, "threads", lambda: workers)
+    sim = make_sim(grid, table, seed=6)
+    sim.step(60)
+    assert sim.state_hash() == reference.state_hash()
+    assert sim.block_paths() == reference.block_paths()
+    np.testing.assert_array_equal(sim.world.ledger.produced, reference.world.ledger.produced)
+
+
 def test_same_seed_same_edits_same_world_different_seed_differs(table):
     grid = random_grid((20, 20, 20), table, 0.3, 2)
 

@@ -4,7 +4,9 @@ What each rule tries is the rule table of ``..rules``; what a mover does to a ta
 react, swap) is the element table's ``action``, compiled from ``rules.outcome``. This module
 walks the blocks and runs the turns:
 
-    step_world: for each column of tiles, for each run of tiles that may change
+    step_world: each thread steps its own share of the groups of columns of tiles, then
+    helps with what the others have left (_share); _step_group:
+        for each column of tiles of the group, for each run of tiles that may change
         (settled tiles are skipped whole), for each column of blocks of the run
         (_step_block_column; the cells of the next one on x are prefetched meanwhile, as
         _prefetch_blocks says why), two passes:
@@ -53,7 +55,7 @@ from .. import rules
 from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_parallel
 from ..rng import keyed_bits
-from .words import load_word, prefetch, store_word
+from .words import fetch_add, load_word, prefetch, store_word
 from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, TILE,
                      TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP)
 
@@ -675,55 +677,84 @@ def _prefetch_blocks(flat, bx, by0, by1, bz0, bz1, offsets, shape) -> None:
             prefetch(flat, start + z_hi - 1)
 
 
+@jit_inline
+def _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets, shape, key,
+                tables, counts, paths) -> None:
+    """The columns of tiles of group g (every GROUPS-th, from column g), bottom to top."""
+    ox, oy, oz = offsets
+    ntx, nty, ntz = stable.shape
+    nbx, nby, nbz = (shape[0] + ox + 1) // 2, (shape[1] + oy + 1) // 2, (shape[2] + oz + 1) // 2
+    pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
+    fall_blocks = 0  # counted here, not in ``paths``: a store per block costs
+    nothing_blocks = 0
+    for col in range(g, ntx * nty, GROUPS):
+        tx, ty = col // nty, col % nty
+        bx0, bx1 = _tile_blocks(tx, ox, nbx)
+        by0, by1 = _tile_blocks(ty, oy, nby)
+        tz = 0
+        while tz < ntz:
+            tz, run_end = _next_run(stable, tx, ty, tz, pbit, use_stable)
+            if tz == run_end:
+                break
+            bz0 = _tile_blocks(tz, oz, nbz)[0]
+            bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
+            tz = run_end
+            # the next column of blocks on x starts 2 * ny * nz cells on: each is asked for
+            # while the one before it is stepped (the first of a run just before, so that its
+            # lines at least arrive together)
+            _prefetch_blocks(flat, bx0, by0, by1, bz0, bz1, offsets, shape)
+            for bx in range(bx0, bx1):
+                if bx + 1 < bx1:
+                    _prefetch_blocks(flat, bx + 1, by0, by1, bz0, bz1, offsets, shape)
+                for by in range(by0, by1):
+                    n_fall, n_nothing = _step_block_column(
+                        flat, leftover, touched, tx, ty, bx, by, bz0, bz1,
+                        offsets, shape, key, tables, counts, paths, g)
+                    fall_blocks += n_fall
+                    nothing_blocks += n_nothing
+        if use_stable:
+            _flag_touched(dirty, touched, tx, ty)
+    paths[g, PATH_FALL] += fall_blocks
+    paths[g, PATH_NOTHING] += nothing_blocks
+
+
+@jit_inline
+def _share(worker, workers):
+    """The groups [lo, hi) that ``worker`` of ``workers`` steps first: a fixed share, so that
+    from step to step each thread finds its cells in its own core's cache."""
+    return worker * GROUPS // workers, (worker + 1) * GROUPS // workers
+
+
 @jit_parallel
-def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths) -> None:
+def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
+               workers) -> None:
     """One step of the whole world under partition ``offsets`` (ox, oy, oz), in place.
 
     ``key`` is the step's block key (rng.step_key); ``counts[g, r]`` accumulates the reactions
     fired by group g, ``paths[g, p]`` the blocks that took path p; ``dirty`` receives the tiles
-    to invalidate (see the module doc)."""
-    nx, ny, nz = grid.shape
-    ox, oy, oz = offsets
+    to invalidate (see the module doc).
+
+    ``workers`` is the number of threads (one per prange iteration). Each steps its own share
+    of the groups (_share) and then helps with what is left of the others': a group is taken
+    by an atomic count per share (``taken``), so a thread whose core runs slower does fewer
+    groups instead of holding the step up. Which thread steps a group never changes the
+    result: the blocks of a step are independent, and the counts are kept per group."""
     flat = grid.reshape(-1)
-    ntx, nty, ntz = stable.shape
-    nbx, nby, nbz = (nx + ox + 1) // 2, (ny + oy + 1) // 2, (nz + oz + 1) // 2
-    pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
-    ncols = ntx * nty
-    for g in prange(GROUPS):
+    nbz = (grid.shape[2] + offsets[2] + 1) // 2
+    line = 8  # int64 per cache line: the counts of two shares never share one
+    taken = np.zeros(workers * line, dtype=np.int64)
+    for w in prange(workers):
         leftover = np.empty(nbz + 4, dtype=np.int64)
-        # tiles on z that changes touched in this column of tiles, by neighbour (_touch)
-        touched = np.zeros(ntz, dtype=np.uint16)
-        fall_blocks = 0  # counted here, not in ``paths``: a store per block costs
-        nothing_blocks = 0
-        for col in range(g, ncols, GROUPS):  # a column of tiles, bottom to top
-            tx, ty = col // nty, col % nty
-            bx0, bx1 = _tile_blocks(tx, ox, nbx)
-            by0, by1 = _tile_blocks(ty, oy, nby)
-            tz = 0
-            while tz < ntz:
-                tz, run_end = _next_run(stable, tx, ty, tz, pbit, use_stable)
-                if tz == run_end:
-                    break
-                bz0 = _tile_blocks(tz, oz, nbz)[0]
-                bz1 = _tile_blocks(run_end - 1, oz, nbz)[1]
-                tz = run_end
-                # the next column of blocks on x starts 2 * ny * nz cells on: each is asked for
-                # while the one before it is stepped (the first of a run just before, so that
-                # its lines at least arrive together)
-                _prefetch_blocks(flat, bx0, by0, by1, bz0, bz1, offsets, grid.shape)
-                for bx in range(bx0, bx1):
-                    if bx + 1 < bx1:
-                        _prefetch_blocks(flat, bx + 1, by0, by1, bz0, bz1, offsets, grid.shape)
-                    for by in range(by0, by1):
-                        n_fall, n_nothing = _step_block_column(
-                            flat, leftover, touched, tx, ty, bx, by, bz0, bz1,
-                            offsets, grid.shape, key, tables, counts, paths, g)
-                        fall_blocks += n_fall
-                        nothing_blocks += n_nothing
-            if use_stable:
-                _flag_touched(dirty, touched, tx, ty)
-        paths[g, PATH_FALL] += fall_blocks
-        paths[g, PATH_NOTHING] += nothing_blocks
+        # tiles on z that changes touched in the current column of tiles (_touch)
+        touched = np.zeros(stable.shape[2], dtype=np.uint16)
+        for k in range(workers):  # its own share first
+            share = (w + k) % workers
+            lo, hi = _share(share, workers)
+            g = lo + fetch_add(taken, share * line)
+            while g < hi:
+                _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
+                            grid.shape, key, tables, counts, paths)
+                g = lo + fetch_add(taken, share * line)
 
 
 @jit

@@ -1,9 +1,11 @@
-"""Eight bytes of the grid as one 64-bit word, at any alignment, and a prefetch hint.
+"""Eight bytes of the grid as one 64-bit word, at any alignment; a prefetch hint; an atomic count.
 
 numba has no unaligned wide load of its own, and LLVM does not merge eight byte loads into one;
 these two intrinsics emit one ``load``/``store`` of an ``i64`` with alignment 1 (x86 is
 little-endian: the byte at the lowest address is the word's lowest byte). Nor has it a
-prefetch: ``prefetch`` emits ``llvm.prefetch``."""
+prefetch: ``prefetch`` emits ``llvm.prefetch``. Nor an atomic add: ``fetch_add`` emits an
+``atomicrmw add`` (monotonic: it only hands out numbers; the parallel loop's end orders the
+threads' writes)."""
 
 from __future__ import annotations
 
@@ -54,4 +56,16 @@ def prefetch(typingctx, array, index):
         builder.call(function, [builder.gep(data, [args[1]]), ir.Constant(i32, write),
                                 ir.Constant(i32, keep_in_all_levels), ir.Constant(i32, data_cache)])
         return context.get_dummy_value()
+    return signature, codegen
+
+
+@intrinsic
+def fetch_add(typingctx, array, index):
+    """Add 1 to ``array[index]`` (int64, contiguous) atomically; its value before."""
+    signature = types.int64(array, index)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        one = ir.Constant(ir.IntType(64), 1)
+        return builder.atomic_rmw("add", builder.gep(data, [args[1]]), one, "monotonic")
     return signature, codegen
