@@ -87,7 +87,7 @@ class KernelTables(NamedTuple):
     product_target: np.ndarray  # after REACT: what the target's cell becomes
     reaction_index: np.ndarray  # after REACT: which reaction fired (for the ledger)
     turn_rows: np.ndarray       # [element, layer]: its row of the turn lists (turn_lists)
-    turn_words: np.ndarray      # [row, order code]: a turn's candidates, four bits each
+    turn_words: np.ndarray      # [order code, row]: a turn's candidates, four bits each
     traits: np.ndarray          # [element]: MATTER (FALLS_FIRST only builds column_class)
     inert_uniform: np.ndarray   # [element]: a block of eight such cells cannot change
     column_class: np.ndarray    # [bottom | top << 8]: COLUMN_FALLS, COLUMN_SLOW or 0 (resting)
@@ -179,9 +179,10 @@ def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     candidate that moves or reacts ends the turn, as the first rule that does ends the chain.
 
     Elements with the same chain share a row: ``rows[element, layer]`` (layer 0 bottom, 1 top)
-    is its row of ``words[row, order code]``, the list as one word: candidate k in bits
+    is its row of ``words[order code, row]``, the list as one word: candidate k in bits
     4k .. 4k + 3 (CANDIDATE_BITS), the first in the lowest bits, 0 after the last. A turn
-    shifts its candidates out of a register instead of loading each one."""
+    shifts its candidates out of a register instead of loading each one; the turns of a block
+    (one order code) read one stretch of the table, mostly one cache line."""
     orders, counts = rules.candidate_orders()
     flags = rules.rule_flags()
     rows = np.zeros((chains.shape[0], 2), dtype=np.int64)
@@ -204,13 +205,13 @@ def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             parts.append(orders[code, :, :counts[code]])
         parts_of[row] = np.concatenate(parts, axis=1) if parts else np.zeros(
             (rules.PERM_CODES, 0), dtype=np.uint8)
-    words = np.zeros((len(lists), rules.PERM_CODES), dtype=np.int64)
+    words = np.zeros((rules.PERM_CODES, len(lists)), dtype=np.int64)
     for row, part in parts_of.items():
         if part.shape[1] * CANDIDATE_BITS >= 64:  # the top bit would shift the sign in
             msg = f"a turn of {part.shape[1]} candidates does not fit one word"
             raise ValueError(msg)
         for k in range(part.shape[1]):
-            words[row] |= part[:, k].astype(np.int64) << (CANDIDATE_BITS * k)
+            words[:, row] |= part[:, k].astype(np.int64) << (CANDIDATE_BITS * k)
     return rows, words
 
 # -- bit helpers -------------------------------------------------------------------------------
@@ -238,6 +239,13 @@ def _square(i):
 
 
 @jit_inline
+def _at(table, i):
+    """``table[i]`` for an index known to be >= 0 (as unsigned: numba adds no code for a
+    negative index, which would lie in the chain of dependent loads of a turn)."""
+    return table[np.uint64(i)]
+
+
+@jit_inline
 def _cell(cells, c):
     """Cell c of a block's word (byte c)."""
     return (cells >> (8 * c)) & 0xFF
@@ -258,13 +266,13 @@ def _transact(cells, c, t, used, tables, counts, g):
     a = _cell(cells, c)
     b = _cell(cells, t)
     pair = a * tables.size + b
-    act = tables.action[pair]
+    act = _at(tables.action, pair)
     if act == NOTHING:
         return cells, -1
     if act == REACT:
-        cells = _with_cell(_with_cell(cells, c, tables.product_mover[pair]), t,
-                           tables.product_target[pair])
-        counts[g, tables.reaction_index[pair]] += 1
+        cells = _with_cell(_with_cell(cells, c, _at(tables.product_mover, pair)), t,
+                           _at(tables.product_target, pair))
+        counts[g, _at(tables.reaction_index, pair)] += 1
     else:  # MOVE or SWAP: the two cells trade places
         cells = _with_cell(_with_cell(cells, c, b), t, a)
     return cells, used | (1 << c) | (1 << t)
@@ -287,7 +295,9 @@ def _turn(cells, c, used, order, scatter, tables, counts, g):
 
     The chain is the cell's turn list (turn_lists) under the block's order code ``order``;
     ``scatter`` is the block's scatter cell mask (0: none)."""
-    candidates = tables.turn_words[tables.turn_rows[_cell(cells, c), c >> 2], order]
+    # unsigned indices, as in _at
+    row = tables.turn_rows[np.uint64(_cell(cells, c)), np.uint64(c >> 2)]
+    candidates = tables.turn_words[np.uint64(order), np.uint64(row)]
     while candidates:
         m = candidates & ((1 << CANDIDATE_BITS) - 1)
         candidates >>= CANDIDATE_BITS
@@ -318,8 +328,8 @@ def _block(cells, rbits, tables, counts, g):
     holds = 0  # the set of the block's elements
     for lc in range(8):
         e = _cell(cells, lc)
-        occupied |= np.int64(tables.traits[e] & MATTER) << lc
-        holds |= tables.element_bits[e]
+        occupied |= np.int64(_at(tables.traits, e) & MATTER) << lc
+        holds |= _at(tables.element_bits, e)
     used = 0
     order = (r >> PERM_SHIFT) % PERM_CODES
     scatter = _scatter_mask(r)
@@ -335,7 +345,7 @@ def _block(cells, rbits, tables, counts, g):
             low = turns & -turns
             turns ^= low
             c = _square((start + _index_of_single_bit(low) * step) & 3) + 4 * layer
-            if not _bit(used, c) and tables.acts_on[_cell(cells, c)] & holds:
+            if not _bit(used, c) and _at(tables.acts_on, _cell(cells, c)) & holds:
                 cells, used = _turn(cells, c, used, order, scatter, tables, counts, g)
     return cells, used != 0
 
