@@ -11,8 +11,9 @@ import pytest
 from cellworld_ros.ros.parameters import EXECUTORS
 from cellworld_ros.tools.harness import NodeProcess, reason_value
 
-# a step that takes a few milliseconds, so that each request arrives during one
-PARAMS = {"scene": "island", "world_size": [128, 128, 128], "threads": 1,
+# a step of 5-6 ms on one thread, several times a request's round trip (1-2 ms on two busy
+# cores), so that each request arrives during one (at 128^3 a step was close to it)
+PARAMS = {"scene": "island", "world_size": [192, 192, 192], "threads": 1,
           "step_rate_hz": 5000.0, "points_rate_hz": 1.0}
 BOX = [5.0, 5.0, 5.0, 5.35, 5.35, 5.35]
 

@@ -4,7 +4,7 @@ What each rule tries is the rule table of ``..rules``; what a mover does to a ta
 react, swap) is the element table's ``action``, compiled from ``rules.outcome``. This module
 walks the blocks and runs the turns:
 
-    step_world: each thread steps its own share of the groups of columns of tiles, then
+    step_world: each worker (a thread) steps its own share of the groups of columns of tiles, then
     helps with what the others have left (_share); _step_group:
         for each column of tiles of the group, for each run of tiles that may change
         (settled tiles are skipped whole), for each column of blocks of the run
@@ -182,7 +182,7 @@ def turn_lists(chains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     is its row of ``words[order code, row]``, the list as one word: candidate k in bits
     4k .. 4k + 3 (CANDIDATE_BITS), the first in the lowest bits, 0 after the last. A turn
     shifts its candidates out of a register instead of loading each one; the turns of a block
-    (one order code) read one stretch of the table, mostly one cache line."""
+    (one order code) read one stretch of the table, one or two cache lines."""
     orders, counts = rules.candidate_orders()
     flags = rules.rule_flags()
     rows = np.zeros((chains.shape[0], 2), dtype=np.int64)
@@ -744,18 +744,20 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
     fired by group g, ``paths[g, p]`` the blocks that took path p; ``dirty`` receives the tiles
     to invalidate (see the module doc).
 
-    ``workers`` is the number of threads (one per prange iteration). Each steps its own share
-    of the groups (_share) and then helps with what is left of the others': a group is taken
-    by an atomic count per share (``taken``), so a thread whose core runs slower does fewer
-    groups instead of holding the step up. Which thread steps a group never changes the
+    ``workers`` is how many share out the groups, one prange iteration each (Simulation.step
+    passes the thread count, so that each thread is one worker). Each steps its own share of
+    the groups (_share) and then helps with what is left of the others': a group is taken by
+    an atomic counter per share (``taken``), so a thread whose core runs slower does fewer
+    groups instead of holding the step up. Which worker steps a group never changes the
     result: the blocks of a step are independent, and the counts are kept per group."""
     flat = grid.reshape(-1)
     nbz = (grid.shape[2] + offsets[2] + 1) // 2
-    line = 8  # int64 per cache line: the counts of two shares never share one
+    line = 8  # int64 per cache line: the counters of two shares never share one
     taken = np.zeros(workers * line, dtype=np.int64)
     for w in prange(workers):
         leftover = np.empty(nbz + 4, dtype=np.int64)
-        # tiles on z that changes touched in the current column of tiles (_touch)
+        # tiles on z that changes touched in the current column of tiles (_touch; cleared
+        # by _flag_touched, and not read at all without the settled-tile cache)
         touched = np.zeros(stable.shape[2], dtype=np.uint16)
         for k in range(workers):  # its own share first
             share = (w + k) % workers

@@ -62,6 +62,9 @@ def prefetch(typingctx, array, index):
 @intrinsic
 def fetch_add(typingctx, array, index):
     """Add 1 to ``array[index]`` (int64, contiguous) atomically; its value before."""
+    if not (isinstance(array, types.Array) and array.dtype == types.int64
+            and isinstance(index, types.Integer)):
+        return None  # numba then reports the call as not typed for these arguments
     signature = types.int64(array, index)
 
     def codegen(context, builder, sig, args):
