@@ -688,12 +688,19 @@ def _prefetch_blocks(flat, bx, by0, by1, bz0, bz1, offsets, shape) -> None:
 
 
 @jit_inline
+def _blocks_on(cells, offset):
+    """How many blocks (whole or cut by a wall) lie along an axis of ``cells`` cells when the
+    partition is shifted by ``offset`` (0 or 1)."""
+    return (cells + offset + 1) // 2
+
+
+@jit_inline
 def _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets, shape, key,
                 tables, counts, paths) -> None:
     """The columns of tiles of group g (every GROUPS-th, from column g), bottom to top."""
     ox, oy, oz = offsets
     ntx, nty, ntz = stable.shape
-    nbx, nby, nbz = (shape[0] + ox + 1) // 2, (shape[1] + oy + 1) // 2, (shape[2] + oz + 1) // 2
+    nbx, nby, nbz = _blocks_on(shape[0], ox), _blocks_on(shape[1], oy), _blocks_on(shape[2], oz)
     pbit = np.uint8(1 << (ox + 2 * oy + 4 * oz))
     fall_blocks = 0  # counted here, not in ``paths``: a store per block costs
     nothing_blocks = 0
@@ -751,7 +758,7 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
     groups instead of holding the step up. Which worker steps a group never changes the
     result: the blocks of a step are independent, and the counts are kept per group."""
     flat = grid.reshape(-1)
-    nbz = (grid.shape[2] + offsets[2] + 1) // 2
+    nbz = _blocks_on(grid.shape[2], offsets[2])
     line = 8  # int64 per cache line: the counters of two shares never share one
     taken = np.zeros(workers * line, dtype=np.int64)
     for w in prange(workers):
