@@ -10,6 +10,9 @@ elements:
   - {id: 3, name: water,  state: liquid, density: 2, rules: [gravity, slide, flow],  color: [40, 110, 230]}
   - {id: 4, name: lava,   state: liquid, density: 3, rules: [gravity, slide, flow],  color: [240, 80, 20]}
   - {id: 5, name: steam,  state: gas,    density: 1, rules: [unbound],               color: [215, 225, 235]}
+  # the agents' bodies (docs/agents.md): a solid with no rules, which the automaton never moves
+  # nor displaces; only the agents themselves move their cells
+  - {id: 6, name: agent,  state: solid,  density: 6, rules: [],                      color: [230, 60, 200]}
 reactions:
   # a + b -> c + d: the cell that held a becomes c, the cell that held b becomes d.
   - {reactants: [lava, water], products: [stone, stone]}

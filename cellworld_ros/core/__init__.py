@@ -9,6 +9,7 @@ True
 
 # jit first: it fixes numba's threading layer and cache directory before numba loads
 from .jit import set_threads, threading_layer  # isort: skip
+from .agents import ACTIONS, TARGETS, AgentState, ToolResult
 from .edits import EditResult, Region, box, cells, points, sphere
 from .elements import Element, ElementTable, Reaction, element_table_from_dict, load_element_table
 from .errors import CellworldError, EditError, ElementTableError, SceneError, SnapshotError
@@ -20,7 +21,7 @@ from .snapshot import load_snapshot, save_snapshot
 from .world import World, state_hash
 
 __all__ = [
-    "CellworldError", "EditError", "EditResult", "Element", "ElementTable", "ElementTableError",
+    "ACTIONS", "TARGETS", "AgentState", "ToolResult", "CellworldError", "EditError", "EditResult", "Element", "ElementTable", "ElementTableError",
     "Ledger", "Reaction", "Region", "Scene", "SceneError", "Simulation", "SnapshotError", "World",
     "box", "build_world", "cells", "count_elements", "element_table_from_dict", "find_scene",
     "load_element_table", "load_scene", "load_snapshot", "next_offsets", "points",

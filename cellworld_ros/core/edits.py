@@ -4,6 +4,8 @@ A cell is in a box or sphere when its centre is (bounds inclusive); a point is i
 contains it (a point on a face belongs to the cell on its upper side); duplicates count once.
 Cells or points outside the world are *clipped*; the limit on cells applies after clipping.
 Every function validates before it touches the grid: a rejected edit changes nothing.
+Cells of a ``protected`` element (the agents' bodies) are never changed by an edit: they count
+as skipped.
 """
 
 from __future__ import annotations
@@ -220,8 +222,13 @@ def _resolve_sphere(values, origin, size, shape, max_cells):
     return inside, clipped
 
 
-def _apply(world: World, selection: Selection, select, value_for) -> EditResult:
-    """Set the selected cells for which ``select(before)`` holds to ``value_for(before)``."""
+def _apply(world: World, selection: Selection, select, value_for,
+           protected: int | None = None) -> EditResult:
+    """Set the selected cells for which ``select(before)`` holds to ``value_for(before)``;
+    cells holding ``protected`` are left alone."""
+    if protected is not None:
+        chooses = select
+        select = lambda before: chooses(before) & (before != protected)  # noqa: E731
     if selection.cells is not None:
         i, j, k = selection.cells.T
         before = world.grid[i, j, k]
@@ -245,10 +252,14 @@ def _apply(world: World, selection: Selection, select, value_for) -> EditResult:
 
 
 def spawn(world: World, region: Region, element: int, mode: str = "fill",
-          max_cells: int | None = None, known_ids: frozenset[int] | None = None) -> EditResult:
+          max_cells: int | None = None, known_ids: frozenset[int] | None = None,
+          protected: int | None = None) -> EditResult:
     """Put ``element`` into the region. ``fill`` fills vacuum only; ``replace`` overwrites."""
     if element == 0:
         msg = "spawn element must not be vacuum (removing matter is what remove is for)"
+        raise EditError(msg)
+    if element == protected:
+        msg = "spawn element must not be agent: bodies come only from spawn_agent (add_agent)"
         raise EditError(msg)
     if known_ids is not None and element not in known_ids:
         msg = f"unknown element id {element}; known ids: {sorted(known_ids)}"
@@ -262,27 +273,36 @@ def spawn(world: World, region: Region, element: int, mode: str = "fill",
         select = lambda before: before == 0  # noqa: E731
     else:
         select = lambda before: before != value  # noqa: E731
-    return _apply(world, selection, select, lambda b: np.full(b.shape, value, np.uint8))
+    return _apply(world, selection, select, lambda b: np.full(b.shape, value, np.uint8),
+                  protected)
 
 
 def remove(world: World, region: Region, element: int | None = None,
-           max_cells: int | None = None) -> EditResult:
+           max_cells: int | None = None, protected: int | None = None) -> EditResult:
     """Take matter out of the region (only ``element``, when given)."""
     if element == 0:
         msg = "remove element must not be vacuum: name the element to remove, or none for all"
+        raise EditError(msg)
+    if element is not None and element == protected:
+        msg = "remove element must not be agent: bodies go only through remove_agent"
         raise EditError(msg)
     selection = resolve(world, region, max_cells)
     if element is None:
         select = lambda before: before != 0  # noqa: E731
     else:
         select = lambda before: before == np.uint8(element)  # noqa: E731
-    return _apply(world, selection, select, np.zeros_like)
+    return _apply(world, selection, select, np.zeros_like, protected)
 
 
-def clear(world: World) -> EditResult:
-    """Remove all matter."""
-    before = world.grid[world.grid != 0]
+def clear(world: World, protected: int | None = None) -> EditResult:
+    """Remove all matter (but the ``protected`` element's cells)."""
+    if protected is None or not len(world.agents):
+        before = world.grid[world.grid != 0]
+        world.grid[...] = 0
+    else:
+        chosen = (world.grid != 0) & (world.grid != protected)
+        before = world.grid[chosen]
+        world.grid[chosen] = 0
     world.ledger.record_edit(before, np.zeros_like(before))
-    world.grid[...] = 0
     bounds = (np.zeros(3, np.int64), np.array(world.shape) - 1) if before.size else None
     return EditResult(int(before.size), int(world.grid.size - before.size), 0, bounds)

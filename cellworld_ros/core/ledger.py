@@ -1,7 +1,8 @@
 """The conservation ledger: every cell of every element accounted for.
 
 Per element id: ``initial + spawned - removed + produced - consumed == current``, where produced
-and consumed are the reactions' exact terms.
+and consumed are the reactions' exact terms and ``current`` is what the grid holds plus what the
+agents carry (digging moves matter from the grid into an agent's inventory, not off the ledger).
 """
 
 from __future__ import annotations
@@ -50,18 +51,23 @@ class Ledger:
         self.removed += np.bincount(before[before != 0], minlength=size)[:size]
         self.spawned += np.bincount(after[after != 0], minlength=size)[:size]
 
-    def balanced(self, grid: np.ndarray) -> bool:
-        """Whether the ledger matches the grid, element by element (vacuum excluded)."""
-        return self.matches(count_elements(grid, self.initial.size))
+    def balanced(self, grid: np.ndarray, carried: np.ndarray | None = None) -> bool:
+        """Whether the ledger matches the grid plus what agents carry (per id), element by
+        element (vacuum excluded)."""
+        return self.matches(count_elements(grid, self.initial.size), carried)
 
-    def matches(self, current: np.ndarray) -> bool:
-        """Whether the ledger matches ``current`` (the grid's counts by id; vacuum excluded)."""
+    def matches(self, current: np.ndarray, carried: np.ndarray | None = None) -> bool:
+        """Whether the ledger matches ``current`` (the grid's counts by id) plus ``carried``
+        (the agents' inventories by id); vacuum excluded."""
+        if carried is not None:
+            current = current + carried
         return bool(np.array_equal(current[1:], self.expected()[1:]))
 
     def as_dict(self, names: dict[int, str], grid: np.ndarray | None = None,
-                current: np.ndarray | None = None) -> dict:
+                current: np.ndarray | None = None, carried: np.ndarray | None = None) -> dict:
         """Per element name: the five terms (and ``current`` when the grid or its counts are
-        given)."""
+        given; ``carried`` by agents, when given, beside it: the ledger balances when
+        expected == current + carried)."""
         if current is None and grid is not None:
             current = count_elements(grid, self.initial.size)
         out = {}
@@ -71,6 +77,8 @@ class Ledger:
             row = {f: int(getattr(self, f)[element_id]) for f in FIELDS}
             if current is not None:
                 row["current"] = int(current[element_id])
+            if carried is not None:
+                row["carried"] = int(carried[element_id])
             out[name] = row
         return out
 

@@ -10,6 +10,10 @@ look when ``world_size`` overrides its size. Fills run in order; each is one of
 - ``sphere``: ``centre`` and ``radius`` (fraction of x);
 
 with ``mode`` ``fill`` (vacuum only, the default) or ``replace``.
+
+A scene may also list ``agents`` (docs/agents.md), placed after the fills: each a mapping with
+``name``, ``cell`` (the body's lowest cell ``[i, j, k]``, or ``[i, j]``: standing on the highest
+solid of its footprint), and optionally ``yaw`` (radians), ``size`` and ``capacity``.
 """
 
 from __future__ import annotations
@@ -22,8 +26,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from . import agents as bodies
 from .elements import ElementTable
-from .errors import SceneError
+from .errors import EditError, SceneError
+from .rules import TILE
 from .world import World
 
 FILL_KINDS = ("terrain", "box", "sphere")
@@ -32,7 +38,8 @@ _FILL_KEYS = {
     "box": {"element", "min", "max", "mode"},
     "sphere": {"element", "centre", "radius", "mode"},
 }
-_SCENE_KEYS = {"description", "size", "voxel_size", "origin", "seed", "fills"}
+_SCENE_KEYS = {"description", "size", "voxel_size", "origin", "seed", "fills", "agents"}
+_AGENT_KEYS = {"name", "cell", "yaw", "size", "capacity"}
 #: Sinusoids summed for terrain noise.
 NOISE_WAVES = 4
 
@@ -46,6 +53,7 @@ class Scene:
     origin: tuple[float, float, float]
     seed: int
     fills: tuple[dict, ...]
+    agents: tuple[dict, ...] = ()
 
 
 def find_scene(name_or_path: str, scenes_dir: Path) -> Path:
@@ -113,9 +121,21 @@ def scene_from_dict(document: Any, name: str, text: str = "", source: str = "<me
                        f"allowed: {', '.join(sorted(_FILL_KEYS[kind]))}")
         if body.get("mode", "fill") not in ("fill", "replace"):
             raise fail(f"fills[{index}] ({kind}): mode must be fill or replace")
+    agents = document.get("agents", []) or []
+    if not isinstance(agents, list):
+        raise fail("agents must be a list")
+    for index, agent in enumerate(agents):
+        if not (isinstance(agent, dict) and {"name", "cell"} <= set(agent) <= _AGENT_KEYS):
+            raise fail(f"agents[{index}] must be a mapping with name and cell (and optionally "
+                       f"yaw, size, capacity), got {agent!r}")
+        cell = agent["cell"]
+        if not (isinstance(cell, list) and len(cell) in (2, 3) and all(
+                isinstance(v, int) and not isinstance(v, bool) for v in cell)):
+            raise fail(f"agents[{index}]: cell must be [i, j, k] or [i, j] (whole numbers), "
+                       f"got {cell!r}")
     return Scene(name=name, text=text, size=tuple(size), voxel_size=float(voxel),
                  origin=tuple(float(v) for v in origin), seed=seed,
-                 fills=tuple(fills))
+                 fills=tuple(fills), agents=tuple(agents))
 
 
 def build_world(scene: Scene, table: ElementTable, size: tuple[int, int, int] | None = None,
@@ -145,10 +165,47 @@ def build_world(scene: Scene, table: ElementTable, size: tuple[int, int, int] | 
         except (TypeError, ValueError, KeyError) as exc:
             msg = f"scene {scene.name!r}: fills[{index}] ({kind}): invalid values: {exc}"
             raise SceneError(msg) from None
-    return World.fresh(grid, table.size,
-                       voxel_size=voxel_size if voxel_size is not None else scene.voxel_size,
-                       origin=origin if origin is not None else scene.origin,
-                       seed=seed if seed is not None else scene.seed)
+    world = World.fresh(grid, table.size,
+                        voxel_size=voxel_size if voxel_size is not None else scene.voxel_size,
+                        origin=origin if origin is not None else scene.origin,
+                        seed=seed if seed is not None else scene.seed)
+    if scene.agents:
+        _place_agents(world, table, scene)
+    return world
+
+
+def _place_agents(world: World, table: ElementTable, scene: Scene) -> None:
+    """The scene's agents, in the order listed (a refusal names the agent)."""
+    tables = bodies.agent_tables(table)
+    stable = np.zeros(tuple(-(-n // TILE) for n in world.shape), dtype=np.uint8)
+    for index, agent in enumerate(scene.agents):
+        size = agent.get("size", list(bodies.DEFAULT_SIZE))
+        cell = list(agent["cell"])
+        try:
+            if len(cell) == 2:
+                cell.append(standing_height(world.grid, tables.solid, cell, size))
+            bodies.add(world, tables, stable, agent["name"], cell, agent.get("yaw", 0.0), size,
+                       agent.get("capacity", bodies.DEFAULT_CAPACITY))
+        except EditError as exc:
+            msg = f"scene {scene.name!r}: agents[{index}]: {exc}"
+            raise SceneError(msg) from None
+
+
+def standing_height(grid: np.ndarray, solid: np.ndarray, column, size) -> int:
+    """The lowest k at which a body of ``size`` over ``column`` (i, j) stands above every
+    solid of its footprint (0 on an empty floor)."""
+    try:
+        i, j = (int(v) for v in column)
+        w, d = int(size[0]), int(size[1])
+    except (TypeError, ValueError, IndexError):
+        msg = f"cell {column!r} and size {size!r} must be whole numbers"
+        raise EditError(msg) from None
+    footprint = grid[max(i, 0):max(i + w, 0), max(j, 0):max(j + d, 0)]
+    solid_cells = solid[footprint]
+    if not solid_cells.size or not solid_cells.any():
+        return 0
+    k = np.arange(grid.shape[2])
+    return int((np.where(solid_cells, k, -1)).max()) + 1
 
 
 def _centres(n: int) -> np.ndarray:

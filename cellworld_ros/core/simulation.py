@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import agents as bodies
 from . import edits
+from .agents import ACTIONS, AgentState, ToolResult
 from .elements import ElementTable
 from .errors import EditError
 from .jit import threads
@@ -22,6 +24,11 @@ class Simulation:
     ``skip_settled`` turns on the settled-tile cache; it never changes the result (the rules'
     determinism invariant), only the time a step takes. The cache is derived, not state: any
     change to ``world.grid`` made outside these methods must be followed by :meth:`invalidate`.
+
+    Agents (docs/agents.md): bodies added with :meth:`add_agent` act at the start of every
+    step, in name order, before the automaton steps; :meth:`dig` and :meth:`place` act at
+    once, between steps, as edits do. Every refusal raises :class:`EditError` and changes
+    nothing.
     """
 
     def __init__(self, world: World, table: ElementTable, skip_settled: bool = True) -> None:
@@ -40,6 +47,10 @@ class Simulation:
         self._blocks_stepped = 0  # every block of every partition stepped since the last reset
         self._known = frozenset(e.id for e in table.elements)
         self._tables = margolus.kernel_tables(table)
+        self._agent_tables = bodies.agent_tables(table)
+        # edits never change bodies (None: the table has no agent element)
+        self._protected = self._agent_tables.agent_id if self._agent_tables.agent_id >= 0 \
+            else None
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
@@ -55,6 +66,8 @@ class Simulation:
         workers = threads()
         try:
             for _ in range(steps):
+                if len(w.agents):
+                    bodies.step(w, self._agent_tables, self._stable)
                 ox, oy, oz = w.offsets
                 self._blocks_stepped += ((nx + ox + 1) // 2) * ((ny + oy + 1) // 2) * (
                     (nz + oz + 1) // 2)
@@ -83,6 +96,102 @@ class Simulation:
         hi = np.minimum(bounds[1] + 1, np.array(self.world.shape) - 1) // TILE
         self._stable[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = 0
 
+    # -- agents ------------------------------------------------------------------------------
+    def add_agent(self, name: str, cell, yaw: float = 0.0, size=bodies.DEFAULT_SIZE,
+                  capacity: int = bodies.DEFAULT_CAPACITY) -> AgentState:
+        """A new body of ``size`` cells whose lowest cell is ``cell``, heading ``yaw`` radians
+        (0 = +x, counter-clockwise); every body cell must be vacuum."""
+        a = bodies.add(self.world, self._agent_tables, self._stable, name, cell, yaw, size,
+                       capacity)
+        return self._state(a)
+
+    def remove_agent(self, name: str) -> ToolResult:
+        """Take a body out; what it carried goes back around it (``returned``), what does not
+        fit is booked as removed (``lost``)."""
+        return bodies.remove(self.world, self._agent_tables, self._stable, name)
+
+    def agents(self) -> list[str]:
+        """The agents' names, in the order they act."""
+        return list(self.world.agents.names)
+
+    def agent(self, name: str) -> AgentState:
+        return self._state(self.world.agents.index(name))
+
+    def _state(self, a: int) -> AgentState:
+        w = self.world
+        supported = bool(bodies.kernel.supported(w.grid, self._agent_tables.solid,
+                                                 w.agents.ints[a]))
+        return bodies.state_of(w.agents, a, self._agent_tables.names, supported)
+
+    def act(self, name: str, action: str | int) -> None:
+        """One discrete action (a name of ``ACTIONS`` or its index) for the next step."""
+        a = self.world.agents.index(name)
+        self.world.agents.ints[a, bodies.kernel.ACTION] = _action_code(action)
+
+    def act_all(self, codes) -> None:
+        """One discrete action code per agent (in :meth:`agents` order) for the next step."""
+        codes = np.asarray(codes)
+        n = len(self.world.agents)
+        if codes.shape != (n,) or not np.issubdtype(codes.dtype, np.integer) or (
+                n and (codes.min() < 0 or codes.max() >= len(ACTIONS))):
+            msg = (f"act_all needs {n} action codes from 0 to {len(ACTIONS) - 1}, got "
+                   f"{codes.tolist()!r}")
+            raise EditError(msg)
+        self.world.agents.ints[:, bodies.kernel.ACTION] = codes
+
+    def command(self, name: str, forward: float = 0.0, lateral: float = 0.0,
+                turn: float = 0.0, jump: bool = False) -> None:
+        """A velocity held until changed: ``forward`` and ``lateral`` (+ = left) in cells per
+        step, ``turn`` in radians per step (+ = counter-clockwise); ``jump`` asks for a jump
+        every step the body can."""
+        a = self.world.agents.index(name)
+        forward = bodies.check_number("forward", forward, bodies.MAX_SPEED)
+        lateral = bodies.check_number("lateral", lateral, bodies.MAX_SPEED)
+        turn = bodies.check_number("turn", turn, np.pi)
+        if not isinstance(jump, (bool, np.bool_)):
+            msg = f"jump must be true or false, got {jump!r}"
+            raise EditError(msg)
+        row = self.world.agents.ints[a]
+        k = bodies.kernel
+        row[k.CMD_FORWARD] = bodies.speed_to_fixed(forward)
+        row[k.CMD_LATERAL] = bodies.speed_to_fixed(lateral)
+        row[k.CMD_TURN] = bodies.turn_rate_to_fixed(turn)
+        row[k.CMD_JUMP] = int(bool(jump))
+
+    def dig(self, name: str, target="front", count: int = 1, reach: int = 1) -> ToolResult:
+        """Take up to ``count`` cells of matter from ``target`` into the agent's inventory,
+        nearest first, until its capacity."""
+        return bodies.use_tool(self.world, self._agent_tables, self._stable, name, True,
+                               target, count, None, reach)
+
+    def place(self, name: str, target="front", count: int = 1, element: str | None = None,
+              reach: int = 1) -> ToolResult:
+        """Put up to ``count`` carried cells of ``element`` (default: the one carried most)
+        into the target's vacuum cells, lowest first."""
+        return bodies.use_tool(self.world, self._agent_tables, self._stable, name, False,
+                               target, count, element, reach)
+
+    def observe_voxels(self, name: str, k: int = 9) -> np.ndarray:
+        """The k x k x k element ids around the agent, axes (forward, left, up); cells
+        outside the world read as the table's wall id."""
+        k = bodies.check_integers("k", [k], 1, 1, bodies.MAX_VIEW)[0]
+        out = np.empty((k, k, k), np.uint8)
+        bodies.kernel.observe_voxels(self.world.grid, self.world.agents.ints,
+                                     self.world.agents.index(name), k, self.table.wall, out)
+        return out
+
+    def observe_all_voxels(self, k: int = 9) -> np.ndarray:
+        """observe_voxels of every agent (in :meth:`agents` order) in one call."""
+        k = bodies.check_integers("k", [k], 1, 1, bodies.MAX_VIEW)[0]
+        out = np.empty((len(self.world.agents), k, k, k), np.uint8)
+        bodies.kernel.observe_all(self.world.grid, self.world.agents.ints, k, self.table.wall,
+                                  out)
+        return out
+
+    def carried_counts(self) -> np.ndarray:
+        """Cells all agents carry, per element id."""
+        return self.world.carried()
+
     # -- edits -------------------------------------------------------------------------------
     def element_id(self, name: str) -> int:
         try:
@@ -93,19 +202,19 @@ class Simulation:
     def spawn(self, region: edits.Region, element: str, mode: str = "fill",
               max_cells: int | None = None) -> edits.EditResult:
         result = edits.spawn(self.world, region, self.element_id(element), mode, max_cells,
-                             self._known)
+                             self._known, self._protected)
         self._forget(result.changed_bounds)
         return result
 
     def remove(self, region: edits.Region, element: str | None = None,
                max_cells: int | None = None) -> edits.EditResult:
         element_id = None if element is None else self.element_id(element)
-        result = edits.remove(self.world, region, element_id, max_cells)
+        result = edits.remove(self.world, region, element_id, max_cells, self._protected)
         self._forget(result.changed_bounds)
         return result
 
     def clear(self) -> edits.EditResult:
-        result = edits.clear(self.world)
+        result = edits.clear(self.world, self._protected)
         self.invalidate()
         return result
 
@@ -135,7 +244,18 @@ class Simulation:
         return count_elements(self.world.grid, self.table.size)
 
     def balanced(self) -> bool:
-        return self.world.ledger.balanced(self.world.grid)
+        """Whether grid + carried matches the ledger, element by element."""
+        return self.world.ledger.balanced(self.world.grid, self.world.carried())
 
     def state_hash(self) -> str:
         return state_hash(self.world)
+
+
+def _action_code(action: str | int) -> int:
+    if isinstance(action, str) and action in ACTIONS:
+        return ACTIONS.index(action)
+    if isinstance(action, (int, np.integer)) and not isinstance(action, bool) \
+            and 0 <= action < len(ACTIONS):
+        return int(action)
+    msg = f"unknown action {action!r}; allowed: {', '.join(ACTIONS)} (or their index)"
+    raise EditError(msg)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .agents import Agents
 from .kernels.summary import CHUNK_WORDS, chunk_digests
 from .ledger import Ledger
 
@@ -17,7 +18,8 @@ class World:
 
     ``grid[i, j, k]`` is the element id of cell (i, j, k); the cell spans
     ``origin + [i, i+1) x [j, j+1) x [k, k+1) * voxel_size`` metres, +z up. ``offsets`` is the
-    partition the next step uses; ``step`` counts the steps done.
+    partition the next step uses; ``step`` counts the steps done; ``agents`` are the bodies in
+    it (none by default: then the world is exactly what it was before agents existed).
     """
 
     grid: np.ndarray
@@ -27,6 +29,11 @@ class World:
     step: int
     offsets: tuple[int, int, int]
     ledger: Ledger
+    agents: Agents = field(default=None)
+
+    def __post_init__(self) -> None:
+        if self.agents is None:
+            self.agents = Agents.none(self.ledger.initial.size)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -41,11 +48,15 @@ class World:
 
     def copy(self) -> World:
         return World(self.grid.copy(), self.voxel_size, self.origin, self.seed, self.step,
-                     self.offsets, self.ledger.copy())
+                     self.offsets, self.ledger.copy(), self.agents.copy())
+
+    def carried(self) -> np.ndarray:
+        """Cells the agents carry, per element id: on the ledger beside the grid."""
+        return self.agents.carried_counts()
 
 
 def state_hash(world: World) -> str:
-    """Digest of grid, shape, step, seed and partition offsets (hex, 128 bits).
+    """Digest of grid, shape, step, seed, partition offsets and agents (hex, 128 bits).
 
     The grid goes through fast parallel chunk digests (fixed chunks: the same whatever the
     thread count), which BLAKE2b then folds with the header and the tail bytes.
@@ -60,4 +71,6 @@ def state_hash(world: World) -> str:
     digest.update(header.tobytes())
     digest.update(chunks.tobytes())
     digest.update(flat[whole:].tobytes())
+    if len(world.agents):  # a world without agents keeps the digest it had before agents
+        digest.update(world.agents.digest_bytes())
     return digest.hexdigest()
