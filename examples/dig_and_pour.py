@@ -50,6 +50,8 @@ class DigAndPour(Node):
         request = SetParametersAtomically.Request(
             parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in params.items()])
         future = client.call_async(request)
+        # spin_once in a loop, not spin_until_future_complete(timeout_sec=...): in rclpy 7.1.6
+        # that one gets slower with every call on the same executor (4 ms to 17 ms in 300 calls)
         while not future.done():
             rclpy.spin_once(self, timeout_sec=0.05)
         result = future.result().result

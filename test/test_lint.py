@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from cellworld_ros.tools.harness import ROOT
+from cellworld_ros.client import ROOT
 
 
 def test_pyflakes_finds_nothing():

@@ -14,7 +14,7 @@ import time
 import rclpy
 from rclpy.qos import QoSProfile
 
-from ..tools.harness import LATCHED, Client, parameter_messages
+from ..client import LATCHED, Client, parameter_messages
 from .errors import CliError, refused
 
 DEFAULT_NODE = "/cellworld"

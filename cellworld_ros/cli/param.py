@@ -103,5 +103,5 @@ def _as_declared(value, declared: int, text: str, types):
 
 
 def _show(value) -> str:
-    from ..tools.harness import ros_literal
+    from ..client import ros_literal
     return ros_literal(value, ", ")

@@ -52,7 +52,7 @@ def _run(args) -> int:
 
     from . import bagio
     from .record import message_class
-    from ..tools.harness import Client
+    from ..client import Client
     if not args.rate > 0:
         raise CliError(f"--rate must be positive, got {args.rate}", code=2)
     reader = bagio.open_bag(args.bag)

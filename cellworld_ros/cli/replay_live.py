@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import yaml
 
-from ..tools.harness import reason_value
+from ..client import reason_value
 from .errors import CliError
 from .node_client import NodeClient
 from .runs import Edit, Run

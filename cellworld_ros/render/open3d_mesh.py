@@ -13,7 +13,7 @@ import numpy as np
 import open3d as o3d
 
 from .camera import Camera
-from .renderers import Frame, VoxelScene, camera_cell
+from .scene import Frame, VoxelScene, camera_cell
 from .shading import LIGHT, SHADOW_OFFSET, shade
 
 # Corners (in cell units, relative to the cell's low corner) of the face on each side, wound

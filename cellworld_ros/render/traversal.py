@@ -30,6 +30,7 @@ import numpy as np
 from numba import prange
 
 from ..core.jit import jit, jit_inline, jit_parallel
+from .scene import Frame
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
 
 COARSE_SHIFT = 2  # 4^3 blocks
@@ -403,7 +404,6 @@ class TraversalRenderer:
         return self._rows
 
     def render(self, scene, camera):
-        from .renderers import Frame
         key = (scene.version, scene.grid.shape)
         if self._coarse is None or scene.version is None or key != self._version:
             self._coarse = skip_distances(scene.grid)

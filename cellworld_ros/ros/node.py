@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..core import CellworldError, set_threads
-from ..render.renderers import VoxelScene
+from ..render.scene import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import live_view, messages, parameters, requests

@@ -187,7 +187,7 @@ def startup_rows() -> list[dict]:
 
 _EDITOR = """
 import random, sys, time
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 warm_up, seconds, seed = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 rng = random.Random(seed)
 calls = refused = unanswered = 0
@@ -229,7 +229,7 @@ def soak_rows(quick: bool) -> list[dict]:
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
 
-    from .harness import Client, NodeProcess
+    from ..client import Client, NodeProcess
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     seconds = 10.0 if quick else 60.0
@@ -343,7 +343,7 @@ def _node_start(env: dict) -> tuple[int, int]:
     the step kernel loaded."""
     from sensor_msgs.msg import PointCloud2
 
-    from .harness import Client, NodeProcess
+    from ..client import Client, NodeProcess
     with Client("cellworld_bench_startup") as client:
         clouds = client.collect("/cellworld/points", PointCloud2)
         start = time.perf_counter()
@@ -362,8 +362,8 @@ def node_rows(quick: bool) -> list[dict]:
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
 
+    from ..client import Client, NodeProcess
     from ..ros.parameters import EXECUTORS
-    from .harness import Client, NodeProcess
     rows = []
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -469,7 +469,7 @@ _SINK = """
 import json, sys, time
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import PointCloud2
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 with Client("cloud_bench_sink") as sink:
     received = []
     sink.node.create_subscription(PointCloud2, "/cellworld/points", lambda m: received.append(time.time()),
@@ -566,7 +566,8 @@ def _framing_camera(world):
 def camera_rows(size: int, table) -> list[dict]:
     """Each renderer alone, 640 x 480, rgb + depth + labels, 2 threads, on the settled island:
     ``rest`` (the same world every frame) and ``changing`` (a step between frames, not timed)."""
-    from ..render.renderers import RENDERERS, VoxelScene, make_renderer
+    from ..render.renderers import RENDERERS, make_renderer
+    from ..render.scene import VoxelScene
     island = config_dir() / "scenes" / "island.yaml"
     progress(f"building the rest scene at {size}^3 for the cameras")
     settled = bench_scenes.rest(size, table, island, progress)
@@ -616,7 +617,7 @@ def camera_node_rows() -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import Image
 
-    from .harness import Client, NodeProcess
+    from ..client import Client, NodeProcess
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rows = []

@@ -101,7 +101,7 @@ def _node_rows(record, progress) -> list[dict]:
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import PointCloud2
 
-    from .harness import Client, NodeProcess
+    from ..client import Client, NodeProcess
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     progress("large: a 512^3 node (large_island): warm start to the first ~/points, memory")

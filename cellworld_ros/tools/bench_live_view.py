@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from .harness import ROOT, Client, NodeProcess, free_port
+from ..client import ROOT, Client, NodeProcess, free_port
 
 JS = ROOT / "test" / "live_view" / "js"
 FRAMES = 10

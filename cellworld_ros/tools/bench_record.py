@@ -89,7 +89,7 @@ def _dropped(figures: dict) -> int:
 
 def record_rows(quick: bool, record) -> list[dict]:
     """The two rows: the island at default rates, and a 1 M-voxel world at rising cloud rates."""
-    from .harness import ROOT, NodeProcess
+    from ..client import ROOT, NodeProcess
     rows = []
     seconds = 15.0 if quick else 60.0
     with tempfile.TemporaryDirectory() as folder:
@@ -113,7 +113,7 @@ def record_rows(quick: bool, record) -> list[dict]:
             with NodeProcess({"scene": "empty_box", "world_size": [128, 128, 64],
                               "max_edit_cells": 2_000_000, "points_rate_hz": rate, "points_mode": "all",
                               "markers_rate_hz": 0.0}):
-                from .harness import Client
+                from ..client import Client
                 with Client("bench_record_fill") as client:
                     reply = client.edit("/cellworld/spawn", box=[0, 0, 0, 12.8, 12.8, 6.4],
                                         element="stone")

@@ -19,10 +19,10 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 
+from ..client import Client
 from ..render.cloud import decode_points
 from ..render.colormap import colour_depth
 from ..render.isometric import isometric, write_png
-from .harness import Client
 
 
 def main(argv: list[str] | None = None) -> int:

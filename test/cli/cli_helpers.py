@@ -16,7 +16,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from cellworld_ros.tools.harness import NodeProcess
+from cellworld_ros.client import NodeProcess
 
 CELLWORLD = Path(sys.executable).parent / "cellworld"
 #: A small paused world: 16^3 cells of 0.1 m, nothing in it, no camera.

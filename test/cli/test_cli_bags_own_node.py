@@ -10,8 +10,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
+from cellworld_ros.client import Client
 from cellworld_ros.ros.node import EDITS_QOS
-from cellworld_ros.tools.harness import Client
 
 from cli_helpers import STORE, Recording, cellworld, rosbags_messages, start_node
 
@@ -73,7 +73,7 @@ def test_play_republishes_the_recording(tmp_path):
 
 
 def test_a_namespaced_node_is_reached_with_node(tmp_path):
-    from cellworld_ros.tools.harness import NODE_COMMAND, NodeProcess
+    from cellworld_ros.client import NODE_COMMAND, NodeProcess
 
     from cli_helpers import SMALL
     command = [*NODE_COMMAND, "--ros-args", "-r", "__ns:=/lab"]

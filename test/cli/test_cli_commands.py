@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from cellworld_ros.tools.harness import reason_counts, reason_value
+from cellworld_ros.client import reason_counts, reason_value
 
 from cli_helpers import CELLWORLD, cellworld
 

@@ -8,7 +8,7 @@ import shlex
 import pytest
 
 from cellworld_ros.cli.main import build_parser
-from cellworld_ros.tools.harness import ROOT
+from cellworld_ros.client import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "msg_conventions").glob("*.md"))]
 

@@ -6,8 +6,8 @@ import numpy as np
 import open3d as o3d
 import pytest
 
+from cellworld_ros.client import Client, reason_counts
 from cellworld_ros.core import World, load_element_table, save_snapshot
-from cellworld_ros.tools.harness import Client, reason_counts
 
 from cli_helpers import cellworld, start_node
 

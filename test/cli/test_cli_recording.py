@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader, Writer
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
 
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 
 from cli_helpers import STORE, Recording, cellworld, mcap_messages, rosbags_messages, start_node
 

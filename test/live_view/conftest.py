@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 
 JS = Path(__file__).resolve().parent / "js"
 

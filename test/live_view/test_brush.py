@@ -10,9 +10,9 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2
 
+from cellworld_ros.client import NodeProcess
 from cellworld_ros.render.cloud import decode_points
 from cellworld_ros.ros.node import EDITS_QOS
-from cellworld_ros.tools.harness import NodeProcess
 
 SAND = 2
 

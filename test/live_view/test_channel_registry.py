@@ -15,12 +15,12 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
+from cellworld_ros.client import free_port
 from cellworld_ros.ros import live_view
 from cellworld_ros.ros.live_view import BACKLOG, LiveView
 from cellworld_ros.ros.messages import sim_time
 from cellworld_ros.ros.node import EDITS_QOS, LATCHED
 from cellworld_ros.ros.outputs import Outputs
-from cellworld_ros.tools.harness import free_port
 
 
 @pytest.fixture

@@ -13,9 +13,9 @@ from rcl_interfaces.srv import GetParameters
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
+from cellworld_ros.client import NodeProcess, free_port
 from cellworld_ros.render.cloud import decode_points
 from cellworld_ros.ros.node import EDITS_QOS
-from cellworld_ros.tools.harness import NodeProcess, free_port
 
 SAND = 2
 BOX = [1.0, 1.0, 1.0, 1.45, 1.45, 1.45]  # 5 x 5 x 5 cells of the empty box (0.1 m)

@@ -11,8 +11,8 @@ import pytest
 from std_srvs.srv import Trigger
 from rosgraph_msgs.msg import Clock
 
+from cellworld_ros.client import NodeProcess, free_port
 from cellworld_ros.ros.live_view import BACKLOG
-from cellworld_ros.tools.harness import NodeProcess, free_port
 
 
 def rss_mb(pid: int) -> float:

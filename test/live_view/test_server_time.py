@@ -3,8 +3,8 @@ fast the node steps (not once a step)."""
 
 import numpy as np
 
+from cellworld_ros.client import NodeProcess, free_port
 from cellworld_ros.ros.live_view import TIME_RATE_HZ
-from cellworld_ros.tools.harness import NodeProcess, free_port
 
 STEP_PERIOD_NS = 50_000_000  # step_period_s 0.05, the default
 

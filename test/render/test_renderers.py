@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from cellworld_ros.render.camera import Camera, Intrinsics, Pose
-from cellworld_ros.render.renderers import RENDERERS, VoxelScene, make_renderer
+from cellworld_ros.render.renderers import RENDERERS, make_renderer
+from cellworld_ros.render.scene import VoxelScene
 from cellworld_ros.render.shading import BACKGROUND
 
 from worlds import random_grid

@@ -1,6 +1,6 @@
 import pytest
 
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 
 
 @pytest.fixture

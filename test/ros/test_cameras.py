@@ -16,10 +16,11 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
+from cellworld_ros.client import ROOT, Client, NodeProcess
 from cellworld_ros.core import build_world, load_element_table, load_scene
 from cellworld_ros.render.camera import Camera, Intrinsics, Pose
-from cellworld_ros.render.renderers import VoxelScene, make_renderer
-from cellworld_ros.tools.harness import ROOT, Client, NodeProcess
+from cellworld_ros.render.renderers import make_renderer
+from cellworld_ros.render.scene import VoxelScene
 
 STONE = 1
 EYE = "/cellworld/camera/eye"

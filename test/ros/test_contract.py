@@ -6,7 +6,7 @@ import yaml
 from rclpy._rclpy_pybind11 import NodeNameNonExistentError
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from cellworld_ros.tools.harness import ROOT, NodeProcess
+from cellworld_ros.client import ROOT, NodeProcess
 
 CONTRACT = yaml.safe_load((ROOT / "msg_conventions" / "contract.yaml").read_text())
 RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}

@@ -8,9 +8,9 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from cellworld_ros.client import NodeProcess, reason_counts, reason_value
 from cellworld_ros.render.cloud import decode_points
 from cellworld_ros.ros.node import EDITS_QOS
-from cellworld_ros.tools.harness import NodeProcess, reason_counts, reason_value
 
 SAND = 2
 
@@ -121,8 +121,8 @@ def test_bad_snapshots_are_refused_and_change_nothing(node, client, tmp_path):
 
     import yaml
 
+    from cellworld_ros.client import ROOT
     from cellworld_ros.core import World, element_table_from_dict, load_element_table, save_snapshot
-    from cellworld_ros.tools.harness import ROOT
     client.edit("/cellworld/save_world", name="good")
     good = node.worlds / "good.npz"
     corrupt = node.worlds / "corrupt.npz"

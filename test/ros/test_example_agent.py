@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from cellworld_ros.tools.harness import ROOT, NodeProcess
+from cellworld_ros.client import ROOT, NodeProcess
 
 
 def test_dig_and_pour_agent_succeeds():

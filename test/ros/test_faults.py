@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
 
-from cellworld_ros.tools.harness import NodeProcess
+from cellworld_ros.client import NodeProcess
 
 FAULTY = Path(__file__).with_name("faulty_node.py")
 PARAMS = {"scene": "sand_stream", "world_size": [16, 16, 16], "step_rate_hz": 100.0,

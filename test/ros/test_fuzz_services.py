@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Parameter, ParameterValue
 from std_srvs.srv import SetBool, Trigger
 
-from cellworld_ros.tools.harness import NodeProcess, reason_value
+from cellworld_ros.client import NodeProcess, reason_value
 
 SERVICES = ["spawn", "remove", "step_simulation", "save_world", "load_world"]
 NAMES = ["box", "sphere", "cells", "points", "element", "mode", "steps", "name", "", "bogus",

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import String
 
-from cellworld_ros.tools.harness import ROOT, NodeProcess
+from cellworld_ros.client import ROOT, NodeProcess
 
 VENV_BIN = Path(sys.executable).parent
 SCRIPTS = ("cellworld_node", "cellworld", "cellworld_bench", "cellworld_picture")

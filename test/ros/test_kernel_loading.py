@@ -9,7 +9,7 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import PointCloud2
 
-from cellworld_ros.tools.harness import NodeProcess
+from cellworld_ros.client import NodeProcess
 
 SLOW = Path(__file__).with_name("slow_kernel_node.py")
 PARAMS = {"scene": "sand_stream", "world_size": [16, 16, 16], "step_rate_hz": 100.0}

@@ -9,7 +9,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
-from cellworld_ros.tools.harness import NodeProcess, reason_value
+from cellworld_ros.client import NodeProcess, reason_value
 
 SIZE = [512, 512, 512]
 

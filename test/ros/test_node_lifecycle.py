@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import String
 
-from cellworld_ros.tools.harness import NODE_COMMAND, ROOT, NodeProcess
+from cellworld_ros.client import NODE_COMMAND, ROOT, NodeProcess
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

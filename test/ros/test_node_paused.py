@@ -13,9 +13,9 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import Marker, MarkerArray
 
+from cellworld_ros.client import ROOT, NodeProcess, reason_value
 from cellworld_ros.core import Simulation, build_world, load_element_table, load_scene
 from cellworld_ros.render.cloud import decode_points
-from cellworld_ros.tools.harness import ROOT, NodeProcess, reason_value
 
 SCENE = ROOT / "config" / "scenes" / "sand_stream.yaml"
 

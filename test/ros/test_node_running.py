@@ -12,7 +12,7 @@ from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cellworld_ros.tools.harness import NodeProcess
+from cellworld_ros.client import NodeProcess
 
 
 def test_clock_advances_with_steps_and_markers_respect_the_cap(client):

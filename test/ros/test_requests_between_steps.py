@@ -8,8 +8,8 @@ import statistics
 
 import pytest
 
+from cellworld_ros.client import NodeProcess, reason_value
 from cellworld_ros.ros.parameters import EXECUTORS
-from cellworld_ros.tools.harness import NodeProcess, reason_value
 
 # a step of 5-6 ms on one thread, several times a request's round trip (1-2 ms on two busy
 # cores), so that each request arrives during one (at 128^3 a step was close to it)

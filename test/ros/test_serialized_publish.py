@@ -24,7 +24,7 @@ import sys
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
-from cellworld_ros.tools.harness import Client
+from cellworld_ros.client import Client
 from cellworld_ros.ros.node import LATCHED
 with Client("serialized_test_sink") as client:
     got = client.collect("/serialized_test/points", PointCloud2, LATCHED, raw=True)

@@ -15,7 +15,7 @@ from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
 
 from ...render.camera import Intrinsics, Pose
-from ...render.renderers import Frame
+from ...render.scene import Frame
 
 #: (key, topic suffix) of each image stream, with its encoding and bytes per pixel.
 IMAGES = (("image", "image_raw", "rgb8", 3), ("depth", "depth/image_raw", "32FC1", 4),

@@ -11,7 +11,8 @@ from geometry_msgs.msg import PoseStamped
 
 from ...core import World
 from ...render.camera import CameraError, Intrinsics, framing
-from ...render.renderers import RendererPool, VoxelScene
+from ...render.renderers import RendererPool
+from ...render.scene import VoxelScene
 from .. import parameters
 from ..parameters import ConfigError
 from . import messages

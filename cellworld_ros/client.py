@@ -1,7 +1,18 @@
-"""The node in its own process, and a client node in this one: for tests and benchmarks.
+"""The Python client of a running node, and the node started in a process of its own.
 
-The client spins a persistent executor in a background thread (``call_async`` plus a wait, never
-``spin_until_future_complete``, whose cost grows with every call).
+``Client`` is how a Python program talks to the node: ``Client().edit("/cellworld/spawn",
+box=[...], element="sand")`` calls a service and returns its result; ``collect`` and
+``wait_for`` read topics. The ``cellworld`` command, the benchmarks and the tests all use it.
+``NodeProcess`` starts ``cellworld_node`` with given parameters and waits until it is ready.
+
+The client spins one executor in a background thread with ``spin_once(timeout_sec=0.05)``, and
+a call is ``call_async`` plus a wait on its future. It never uses rclpy's
+``spin_until_future_complete`` with a timeout: in rclpy 7.1.6 that gets slower with every call
+on the same executor (4.0 ms a call at first, 17 ms after 300 spawn calls to a paused node,
+against a steady 1.5 ms for this loop).
+
+Nothing under ``core/``, ``render/`` or ``ros/`` imports this module: it is a client of the
+node, not part of it.
 """
 
 from __future__ import annotations
@@ -23,7 +34,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from ..ros.paths import share_dir
+from .ros.paths import share_dir
 
 ROOT = share_dir()  # the checkout (or share/cellworld_ros of an install): config/ is there
 
