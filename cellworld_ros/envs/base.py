@@ -1,0 +1,321 @@
+"""The base of every task: one world, its agents and the task's mission in one class.
+
+As in MiniGrid, a task is a small subclass that only lays out its world (:meth:`_generate`,
+drawing every number from ``self.np_random``, so that the reset seed decides the terrain, the
+placement and the automaton's own seed) and scores it (:meth:`_score`, :meth:`_success`). The
+base class builds the :class:`~cellworld_ros.core.Simulation`, spawns the agents, turns actions
+into steps and the world into observations. The same object serves one agent (Gymnasium) and
+several (:mod:`.parallel`, PettingZoo): ``agents=N`` puts N bodies into the one world.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from ..core import ACTIONS, ElementTable, Simulation, World, load_element_table
+from ..core.jit import threads_for
+from ..render.camera import Camera, Intrinsics, Pose, framing
+from ..render.renderers import make_renderer
+from ..render.scene import VoxelScene
+from ..ros.paths import config_dir
+from . import terrain
+
+#: What ``observations=`` may name; each is one key of the observation ``Dict``.
+OBSERVATIONS = ("rgb", "depth", "labels", "voxels", "state")
+#: The cheap pair: a step costs well under a millisecond of observation (no rendering).
+DEFAULT_OBSERVATIONS = ("voxels", "state")
+#: The agent's mounted camera: pixels (width, height) and horizontal field of view.
+CAMERA_SIZE = (64, 64)
+CAMERA_FOV_DEG = 90.0
+#: The edge of the ``voxels`` cube (cells). 15 sees 7 cells each way: every task places what
+#: the agent needs within that distance of where it starts.
+VOXELS_K = 15
+#: The ``render_mode="rgb_array"`` frame: pixels and field of view of the framing camera.
+RENDER_SIZE = (320, 240)
+RENDER_FOV_DEG = 60.0
+VOXEL_SIZE = 0.1
+MAX_AGENTS = 8
+#: Headings an agent starts with (radians): one of the four axes, drawn per agent.
+START_YAWS = (0.0, math.pi / 2, -math.pi, -math.pi / 2)
+
+
+@cache
+def element_table() -> ElementTable:
+    """The default element table (config/elements.yaml), read once per process."""
+    return load_element_table(config_dir() / "elements.yaml")
+
+
+@dataclass
+class Layout:
+    """What a task's :meth:`CellworldEnv._generate` returns: the initial grid, one start cell
+    per agent (the body's lowest cell) and, for tasks with one, the goal box (lowest and highest
+    cell, inclusive)."""
+
+    grid: np.ndarray
+    starts: list[tuple[int, int, int]]
+    goal: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
+
+
+class CellworldEnv(gymnasium.Env):
+    """One task in one small world (see docs/envs.md for the tasks).
+
+    ``observations``: a sequence of names from :data:`OBSERVATIONS`; ``render_mode``: None or
+    ``"rgb_array"``; ``agents``: bodies in the world (1 for Gymnasium, 2 to 8 through
+    :func:`cellworld_ros.envs.parallel_env`). The Gymnasium API (``reset``, ``step``) drives
+    the first agent; :mod:`.parallel` drives all of them with :meth:`advance`.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    #: Set by each task.
+    task: ClassVar[str] = ""
+    world_shape: ClassVar[tuple[int, int, int]] = (32, 32, 16)
+    time_limit: ClassVar[int] = 200
+    has_goal: ClassVar[bool] = False
+
+    def __init__(self, observations: Sequence[str] = DEFAULT_OBSERVATIONS,
+                 render_mode: str | None = None, agents: int = 1,
+                 camera_size: tuple[int, int] = CAMERA_SIZE, voxels_k: int = VOXELS_K,
+                 render_size: tuple[int, int] = RENDER_SIZE) -> None:
+        if isinstance(observations, str):
+            observations = (observations,)
+        observations = tuple(observations)
+        bad = [o for o in observations if o not in OBSERVATIONS]
+        if bad or not observations or len(set(observations)) != len(observations):
+            msg = (f"observations must be distinct names from {', '.join(OBSERVATIONS)}, "
+                   f"got {list(observations)!r}")
+            raise ValueError(msg)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            msg = f"render_mode must be None or 'rgb_array', got {render_mode!r}"
+            raise ValueError(msg)
+        if isinstance(agents, bool) or not isinstance(agents, int) or not 1 <= agents <= MAX_AGENTS:
+            msg = f"agents must be a whole number from 1 to {MAX_AGENTS}, got {agents!r}"
+            raise ValueError(msg)
+        if not (isinstance(voxels_k, int) and voxels_k >= 1 and voxels_k % 2 == 1):
+            msg = f"voxels_k must be an odd whole number >= 1, got {voxels_k!r}"
+            raise ValueError(msg)
+        self.observations = observations
+        self.render_mode = render_mode
+        self.n_agents = agents
+        self.voxels_k = voxels_k
+        self.table = element_table()
+        self.names = ["agent"] if agents == 1 else [f"agent_{i}" for i in range(agents)]
+        self.camera = Intrinsics(int(camera_size[0]), int(camera_size[1]), CAMERA_FOV_DEG)
+        self._render_intrinsics = Intrinsics(int(render_size[0]), int(render_size[1]),
+                                             RENDER_FOV_DEG)
+        self._solid = np.array([e.state == "solid" for e in self._elements()], dtype=bool)
+        self._agent_id = self.table.id_of("agent")
+        self._solid[self._agent_id] = False  # a body is no matter a task counts
+        self.observation_space = self._observation_space()
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        self.sim: Simulation | None = None
+        self.goal: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
+        self._renderer = None
+        self._episode = 0
+        self._steps = 0
+        self._score = np.zeros(agents)
+        self._success = False
+
+    # -- the task's part -----------------------------------------------------------------------
+    def _generate(self) -> Layout:
+        """The initial world and start cells, every number drawn from ``self.np_random``."""
+        raise NotImplementedError
+
+    def _scores(self) -> np.ndarray:
+        """Per agent, the task's running score; each step's reward is its increase."""
+        raise NotImplementedError
+
+    def _is_success(self, scores: np.ndarray) -> bool:
+        raise NotImplementedError
+
+    # -- Gymnasium -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        layout = self._generate()
+        if len(layout.starts) != self.n_agents:
+            msg = f"{self.task}: the layout has {len(layout.starts)} starts for {self.n_agents} agents"
+            raise RuntimeError(msg)
+        world = World.fresh(layout.grid, self.table.size, voxel_size=VOXEL_SIZE,
+                            seed=int(self.np_random.integers(0, 2**63 - 1)))
+        self.sim = Simulation(world, self.table)
+        for name, cell in zip(self.names, layout.starts):
+            yaw = START_YAWS[int(self.np_random.integers(len(START_YAWS)))]
+            self.sim.add_agent(name, tuple(int(c) for c in cell), yaw=yaw)
+        self.goal = layout.goal
+        self._episode += 1
+        self._steps = 0
+        self._score = self._scores()
+        self._success = False
+        return self.observe(self.names[0]), self.info(0)
+
+    def step(self, action):
+        rewards, terminated, truncated = self.advance([action])
+        return self.observe(self.names[0]), float(rewards[0]), terminated, truncated, self.info(0)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        self._need_reset()
+        w = self.sim.world
+        low = np.asarray(w.origin, np.float64)
+        position, target = framing(low, low + np.array(w.shape) * w.voxel_size,
+                                   self._render_intrinsics)
+        camera = Camera(self._render_intrinsics, Pose.looking_at(position, target))
+        return self._render(camera).rgb
+
+    # -- shared by the single- and multi-agent views ------------------------------------------
+    def advance(self, actions: Sequence) -> tuple[np.ndarray, bool, bool]:
+        """One step with one action per agent (in ``self.names`` order): the rewards, whether
+        the task succeeded (terminated) and whether the time limit ended it (truncated)."""
+        self._need_reset()
+        codes = np.array([self._action_code(a) for a in actions], dtype=np.int64)
+        if codes.shape != (self.n_agents,):
+            msg = f"{self.task}: need {self.n_agents} actions, one per agent, got {len(codes)}"
+            raise ValueError(msg)
+        self.sim.act_all(codes)
+        # a small world steps far faster on one thread than it wakes a second (30 against
+        # 0.7 ms a step at 32 x 32 x 16 on a busy 2-core host)
+        with threads_for(self.sim.world.grid.size):
+            self.sim.step()
+        self._steps += 1
+        scores = self._scores()
+        rewards = scores - self._score
+        self._score = scores
+        self._success = self._success or self._is_success(scores)
+        return rewards, self._success, (not self._success and self._steps >= self.time_limit)
+
+    def observe(self, name: str) -> dict[str, Any]:
+        """The observation of agent ``name``: a dict with the keys of ``observations``."""
+        self._need_reset()
+        obs: dict[str, Any] = {}
+        if {"rgb", "depth", "labels"} & set(self.observations):
+            frame = self._render(self._mounted_camera(name))
+            if "rgb" in self.observations:
+                obs["rgb"] = frame.rgb
+            if "depth" in self.observations:
+                # no hit (+inf) reads as the farthest depth the space allows
+                obs["depth"] = np.minimum(frame.depth, self._max_depth).astype(np.float32)
+            if "labels" in self.observations:
+                obs["labels"] = frame.labels
+        if "voxels" in self.observations:
+            obs["voxels"] = self.sim.observe_voxels(name, k=self.voxels_k)
+        if "state" in self.observations:
+            state = self.sim.agent(name)
+            carried = np.zeros(self.table.size, dtype=np.int64)
+            for element, count in state.carried.items():
+                carried[self.table.id_of(element)] = count
+            obs["state"] = {"position": np.array(state.cells[0], dtype=np.int64),
+                            "yaw": np.array([state.yaw], dtype=np.float32),
+                            "carried": carried}
+            if self.has_goal:
+                obs["state"]["goal"] = np.array([*self.goal[0], *self.goal[1]], dtype=np.int64)
+        return obs
+
+    def info(self, index: int) -> dict[str, Any]:
+        state = self.sim.agent(self.names[index])
+        info = {"success": self._success, "score": float(self._score[index]),
+                "step": self._steps, "carried": dict(state.carried)}
+        if state.last_tool is not None:
+            info["tool"] = state.last_tool.summary()
+        return info
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _elements(self):
+        by_id = {e.id: e for e in self.table.elements}
+        return [by_id.get(i) or _Wall for i in range(self.table.size)]
+
+    def _need_reset(self) -> None:
+        if self.sim is None:
+            msg = f"{self.task}: call reset() before step(), observe() or render()"
+            raise gymnasium.error.ResetNeeded(msg)
+
+    def _action_code(self, action) -> int:
+        if not self.action_space.contains(action):
+            msg = (f"action must be an integer from 0 to {len(ACTIONS) - 1} "
+                   f"({', '.join(ACTIONS)}), got {action!r}")
+            raise ValueError(msg)
+        return int(action)
+
+    @property
+    def _max_depth(self) -> float:
+        """The world's diagonal in metres: no ray inside the box is longer."""
+        return float(np.linalg.norm(self.world_shape)) * VOXEL_SIZE
+
+    def _observation_space(self) -> spaces.Dict:
+        w, h = self.camera.width, self.camera.height
+        k = self.voxels_k
+        longest = max(self.world_shape) - 1
+        made = {
+            "rgb": lambda: spaces.Box(0, 255, (h, w, 3), np.uint8),
+            "depth": lambda: spaces.Box(0.0, self._max_depth, (h, w), np.float32),
+            "labels": lambda: spaces.Box(0, 255, (h, w), np.uint8),
+            "voxels": lambda: spaces.Box(0, 255, (k, k, k), np.uint8),
+        }
+        out = {}
+        for name in self.observations:
+            if name != "state":
+                out[name] = made[name]()
+                continue
+            state = {"position": spaces.Box(0, longest, (3,), np.int64),
+                     "yaw": spaces.Box(-math.pi, math.pi, (1,), np.float32),
+                     "carried": spaces.Box(0, 1_000_000, (self.table.size,), np.int64)}
+            if self.has_goal:
+                state["goal"] = spaces.Box(0, longest, (6,), np.int64)
+            out["state"] = spaces.Dict(state)
+        return spaces.Dict(out)
+
+    def _mounted_camera(self, name: str) -> Camera:
+        from ..render.mount import mounted_pose  # the agent model's camera mount
+        w = self.sim.world
+        return Camera(self.camera, mounted_pose(self.sim.agent(name), w.voxel_size, w.origin))
+
+    def _render(self, camera: Camera):
+        if self._renderer is None:
+            self._renderer = make_renderer("traversal")  # one per env, reused every frame
+        w = self.sim.world
+        # the grid changes only in step(): (episode, step) names its content
+        scene = VoxelScene(w.grid, w.origin, w.voxel_size, self.table.colors,
+                           (id(self), self._episode, w.step))
+        with threads_for(w.grid.size):
+            return self._renderer.render(scene, camera)
+
+    # terrain helpers the tasks share
+    def _rand_cell(self, lo: tuple[int, int], hi: tuple[int, int]) -> tuple[int, int]:
+        """A column (x, y) drawn uniformly from ``lo`` to ``hi`` inclusive."""
+        return (int(self.np_random.integers(lo[0], hi[0] + 1)),
+                int(self.np_random.integers(lo[1], hi[1] + 1)))
+
+    def _starts(self, grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int],
+                near: Sequence[tuple[float, float]] = (), closest: float = 0.0,
+                farthest: float = math.inf) -> list[tuple[int, int, int]]:
+        """One start per agent on free ground in columns ``lo`` to ``hi``, distinct; with
+        ``near``, each start's distance (on the ground plane, cells) to the nearest of those
+        points lies from ``closest`` to ``farthest``."""
+        z = terrain.FLOOR
+        xs, ys = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1),
+                             indexing="ij")
+        xs, ys = xs.ravel(), ys.ravel()
+        free = ((grid[xs, ys, z] == 0) & (grid[xs, ys, z + 1] == 0)
+                & self._solid[grid[xs, ys, z - 1]])
+        if near:
+            nearest = np.min([np.hypot(xs - px, ys - py) for px, py in near], axis=0)
+            free &= (nearest >= closest) & (nearest <= farthest)
+        candidates = np.flatnonzero(free)
+        if candidates.size < self.n_agents:
+            msg = f"{self.task}: room for {candidates.size} starts, need {self.n_agents}"
+            raise RuntimeError(msg)
+        chosen = self.np_random.choice(candidates, size=self.n_agents, replace=False)
+        return [(int(xs[c]), int(ys[c]), z) for c in chosen]
+
+
+class _Wall:
+    """Stands for the table's extra id (the box's walls) among the elements."""
+
+    state = "wall"

@@ -1,0 +1,70 @@
+"""Small terrain builders for the learning tasks: numpy grids of element ids, in cells.
+
+Every task world stands on a stone floor ``FLOOR`` cells thick, so its ground (the first free
+level) is ``z = FLOOR``. Each builder writes into a grid in place and draws nothing itself: the
+task passes the numbers it drew from its ``np_random``, so that the reset seed decides them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Stone layers under the ground: the ground level (the lowest free cell of a column) is FLOOR.
+FLOOR = 2
+
+
+def floor(shape: tuple[int, int, int], stone: int) -> np.ndarray:
+    """An empty world of ``shape`` over a stone floor ``FLOOR`` cells thick."""
+    grid = np.zeros(shape, dtype=np.uint8)
+    grid[:, :, :FLOOR] = stone
+    return grid
+
+
+def fill(grid: np.ndarray, lo, hi, element: int) -> None:
+    """Cells ``lo`` to ``hi`` (inclusive, clipped to the grid) := ``element``."""
+    lo = np.maximum(np.asarray(lo, np.int64), 0)
+    hi = np.minimum(np.asarray(hi, np.int64), np.array(grid.shape) - 1)
+    if (hi >= lo).all():
+        grid[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = element
+
+
+def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
+          element: int) -> None:
+    """A cone of ``element`` on the ground: ``height`` cells at ``centre``, none beyond
+    ``radius`` (cells). Only vacuum is filled."""
+    nx, ny, _ = grid.shape
+    x, y = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    r = np.hypot(x - centre[0], y - centre[1])
+    tops = np.ceil(height * np.clip(1.0 - r / radius, 0.0, None)).astype(np.int64)
+    for k in range(height):
+        layer = grid[:, :, FLOOR + k]
+        layer[(tops > k) & (layer == 0)] = element
+
+
+def pit(grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int], element: int,
+        depth: int = 1) -> None:
+    """Replace the top ``depth`` floor layers over columns ``lo`` to ``hi`` (x, y inclusive)
+    with ``element`` (a pond or a pool sunk into the ground)."""
+    fill(grid, (lo[0], lo[1], FLOOR - depth), (hi[0], hi[1], FLOOR - 1), element)
+
+
+def ring(grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int], element: int,
+         height: int = 1) -> None:
+    """A wall of ``element`` ``height`` cells high on the ground, one cell outside the columns
+    ``lo`` to ``hi`` all round (a rim)."""
+    z0, z1 = FLOOR, FLOOR + height - 1
+    (x0, y0), (x1, y1) = (lo[0] - 1, lo[1] - 1), (hi[0] + 1, hi[1] + 1)
+    for a, b in (((x0, y0), (x1, y0)), ((x0, y1), (x1, y1)),
+                 ((x0, y0), (x0, y1)), ((x1, y0), (x1, y1))):
+        fill(grid, (*a, z0), (*b, z1), element)
+
+
+def column_heights(grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int],
+                   solid: np.ndarray, up_to: int) -> np.ndarray:
+    """Per column of ``lo`` to ``hi`` (x, y inclusive): how many of the ``up_to`` cells above
+    the ground hold an element with ``solid[id]`` true, counted from the ground up until the
+    first one that does not."""
+    block = grid[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, FLOOR:FLOOR + up_to]
+    filled = solid[block]
+    # the length of the run of solid cells from the ground: cumprod stops at the first gap
+    return np.cumprod(filled, axis=2).sum(axis=2)
