@@ -33,7 +33,7 @@ def oil_table():
     """The default table plus a user element: oil, a liquid lighter than water."""
     import yaml
     document = yaml.safe_load(ELEMENTS.read_text())
-    document["elements"].append({"id": 6, "name": "oil", "state": "liquid", "density": 1.5,
+    document["elements"].append({"id": 7, "name": "oil", "state": "liquid", "density": 1.5,
                                  "rules": ["gravity", "slide", "flow"], "color": [90, 70, 20]})
     return element_table_from_dict(document, source="oil table")
 

@@ -24,7 +24,9 @@ def make_sim(grid: np.ndarray, table, seed: int = 1, skip_settled: bool = True) 
 
 def random_grid(shape, table, fill: float, seed: int, ids=None) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    ids = ids if ids is not None else [e.id for e in table.elements if e.id]
+    # matter only: an agent cell belongs to a body, which a grid alone cannot have
+    ids = ids if ids is not None else [e.id for e in table.elements
+                                       if e.id and e.name != "agent"]
     grid = rng.choice(ids, size=shape).astype(np.uint8)
     grid[rng.random(shape) >= fill] = 0
     return grid

@@ -42,11 +42,11 @@ def odd_chains_table():
     import yaml
     document = yaml.safe_load(ELEMENTS.read_text())
     document["elements"] += [
-        {"id": 6, "name": "gravel", "state": "solid", "density": 4.5,
+        {"id": 7, "name": "gravel", "state": "solid", "density": 4.5,
          "rules": ["slide", "gravity"], "color": [90, 90, 90]},
-        {"id": 7, "name": "mist", "state": "gas", "density": 0.5,
+        {"id": 8, "name": "mist", "state": "gas", "density": 0.5,
          "rules": ["gravity", "unbound"], "color": [200, 200, 200]},
-        {"id": 8, "name": "slime", "state": "liquid", "density": 2.5,
+        {"id": 9, "name": "slime", "state": "liquid", "density": 2.5,
          "rules": ["flow", "gravity"], "color": [20, 200, 20]}]
     return element_table_from_dict(document, source="odd chains table")
 

@@ -131,7 +131,7 @@ def test_bad_snapshots_are_refused_and_change_nothing(node, client, tmp_path):
     small = np.zeros((8, 8, 8), np.uint8)
     save_snapshot(node.worlds / "small.npz", World.fresh(small, table.size), table)
     document = yaml.safe_load((ROOT / "config" / "elements.yaml").read_text())
-    document["elements"].append({"id": 6, "name": "oil", "state": "liquid", "density": 1.5,
+    document["elements"].append({"id": 7, "name": "oil", "state": "liquid", "density": 1.5,
                                  "rules": ["gravity", "slide", "flow"], "color": [1, 2, 3]})
     oily = element_table_from_dict(document)
     grid = np.zeros((64, 64, 32), np.uint8)
