@@ -17,3 +17,17 @@ cellworld:
     live_view_port: 8765
     brush_element: sand
     brush_radius: 0.3
+    agent_cmd_timeout_s: 0.5
+    # the cameras: main frames the whole world; scout_eye rides on the agent scout
+    cameras: [main, scout_eye]
+    cameras.scout_eye.mount: scout
+    cameras.scout_eye.width: 160
+    cameras.scout_eye.height: 120
+    cameras.scout_eye.fov_deg: 90.0
+    # one agent on the island's western slope, facing the summit (msg_conventions/agents.md);
+    # drive it with ~/agents/scout/cmd_vel
+    agents: [scout]
+    agents.scout.position: [4.05, 6.45, 2.6]
+    agents.scout.yaw: 0.0
+    agents.scout.size: [1, 1, 2]
+    agents.scout.capacity: 1000

@@ -17,8 +17,12 @@ publishes:
   - {name: /cellworld/camera/main/depth/camera_info, type: sensor_msgs/msg/CameraInfo, reliability: reliable, durability: transient_local, depth: 1}
   - {name: /cellworld/camera/main/labels/camera_info, type: sensor_msgs/msg/CameraInfo, reliability: reliable, durability: transient_local, depth: 1}
   - {name: /cellworld/camera/main/pose, type: geometry_msgs/msg/PoseStamped, reliability: reliable, durability: transient_local, depth: 1}
+  # an agent, scout (agents.md); each agent <n> has the same two topics
+  - {name: /cellworld/agents/scout/odom, type: nav_msgs/msg/Odometry, reliability: reliable, durability: volatile, depth: 10}
+  - {name: /cellworld/agents/scout/state, type: std_msgs/msg/String, reliability: reliable, durability: transient_local, depth: 1}
 subscribes:
   - {name: /cellworld/camera/main/set_pose, type: geometry_msgs/msg/PoseStamped}
+  - {name: /cellworld/agents/scout/cmd_vel, type: geometry_msgs/msg/Twist}
 # Every node has these; listed so that the graph comparison is complete.
 standard_publishes:
   - {name: /parameter_events, type: rcl_interfaces/msg/ParameterEvent}
@@ -33,6 +37,10 @@ services:
   - {name: /cellworld/save_world, type: rcl_interfaces/srv/SetParametersAtomically}
   - {name: /cellworld/load_world, type: rcl_interfaces/srv/SetParametersAtomically}
   - {name: /cellworld/list_worlds, type: std_srvs/srv/Trigger}
+  - {name: /cellworld/spawn_agent, type: rcl_interfaces/srv/SetParametersAtomically}
+  - {name: /cellworld/remove_agent, type: rcl_interfaces/srv/SetParametersAtomically}
+  - {name: /cellworld/agents/scout/dig, type: rcl_interfaces/srv/SetParametersAtomically}
+  - {name: /cellworld/agents/scout/place, type: rcl_interfaces/srv/SetParametersAtomically}
 standard_services:
   - {name: /cellworld/describe_parameters, type: rcl_interfaces/srv/DescribeParameters}
   - {name: /cellworld/get_parameter_types, type: rcl_interfaces/srv/GetParameterTypes}

@@ -73,6 +73,19 @@ def initial_world(run: Run, table, worlds_dir: Path):
                        seed=info["seed"])
 
 
+def add_parameter_agents(simulation: Simulation, run: Run) -> None:
+    """The agents the node added to the scene's from its parameters (``parameter_agents`` of
+    ~/world_info, in cells): they are part of the run's start, as at every reset."""
+    from ..core.errors import CellworldError
+    from ..ros.agents import AgentSpec
+    for entry in run.info.get("parameter_agents", []):
+        try:
+            AgentSpec.from_dict(entry).add_to(simulation)
+        except CellworldError as exc:
+            raise CliError(f"{run.describe()}: agent {entry.get('name')!r} of ~/world_info "
+                           f"cannot be added: {exc}") from None
+
+
 def check_seq(run: Run) -> None:
     """Edits numbered 1, 2, 3... in the run; a gap is reported at the step of the edit after it
     (the missing edit acted between the previous edit's step and that one)."""
@@ -93,7 +106,7 @@ def check_seq(run: Run) -> None:
 
 def apply(simulation: Simulation, edit: Edit) -> None:
     """Re-apply one recorded edit (its request as sent) through the core library."""
-    from ..ros import requests
+    from ..ros import agents, requests
     if edit.service == "spawn":
         values = requests.parse("spawn", edit.request)
         simulation.spawn(requests.region(values), values["element"], values.get("mode", "fill"))
@@ -102,6 +115,9 @@ def apply(simulation: Simulation, edit: Edit) -> None:
         simulation.remove(requests.region(values), values.get("element"))
     elif edit.service == "clear":
         simulation.clear()
+    elif agents.is_agent_edit(edit.service):
+        # spawn_agent, remove_agent, agents/<n>/dig|place|cmd_vel (a command in core units)
+        agents.apply_edit(simulation, edit.service, agents.parse(edit.service, edit.request))
     else:
         raise Mismatch(f"edit seq {edit.seq}: unknown service {edit.service!r}")
 
@@ -111,8 +127,10 @@ class OfflineTarget:
     """A fresh world of the core library, rebuilt from the run's ~/world_info."""
 
     def __init__(self, run: Run, worlds_dir: Path) -> None:
+        from ..core import Simulation
         table = table_of(run.info)
         self.simulation = Simulation(initial_world(run, table, worlds_dir), table)
+        add_parameter_agents(self.simulation, run)
 
     @property
     def step(self) -> int:

@@ -67,6 +67,10 @@ class LiveTarget:
         return self.digest
 
     def apply(self, edit: Edit) -> str:
+        if edit.service.endswith("/cmd_vel"):
+            raise CliError(f"edit seq {edit.seq} is an agent's command ({edit.service}): a "
+                           f"command acts at a step, not on request, so --live cannot re-send "
+                           f"it; replay the bag offline (without --live)")
         if edit.service == "clear":
             return self._took(self.node.trigger("clear"))
         from rcl_interfaces.srv import SetParametersAtomically

@@ -9,6 +9,7 @@ import yaml
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
@@ -19,6 +20,17 @@ from ..core import ElementTable, World, partition
 from ..render import cloud
 
 _POINT_FIELD_TYPES = {np.float32: PointField.FLOAT32, np.uint8: PointField.UINT8}
+
+
+def parameter(name: str, value: str | bool | int) -> Parameter:
+    """A string, bool or integer as an rcl_interfaces Parameter (an edit's outcome)."""
+    if isinstance(value, str):
+        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    elif isinstance(value, bool):
+        v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    else:
+        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
+    return Parameter(name=name, value=v)
 
 
 def sim_time(step: int, step_period_s: float) -> Time:
@@ -145,7 +157,8 @@ def world_info(world: World, table: ElementTable, frame_id: str, step_period_s: 
 
 def world_diagnostics(stamp: Time, report: dict, table: ElementTable, rate_hz: float,
                       ms_per_step: float, paused: bool, fault: str = "",
-                      published: dict[str, int] | None = None) -> DiagnosticArray:
+                      published: dict[str, int] | None = None,
+                      agents: dict[str, object] | None = None) -> DiagnosticArray:
     """``/diagnostics``: step, rate, voxels per element, the ledger, the hash, faults and the
     publish count of every topic. ERROR when the ledger is out of balance or a part faulted."""
     values = {"step": report["step"], "paused": paused, "step_rate_hz": f"{rate_hz:.2f}",
@@ -157,6 +170,7 @@ def world_diagnostics(stamp: Time, report: dict, table: ElementTable, rate_hz: f
     for name, row in report["ledger"].items():
         for term, count in row.items():
             values[f"ledger.{name}.{term}"] = count
+    values.update(agents or {})  # the agents and what each carries
     for topic, count in (published or {}).items():
         values[f"published.{topic}"] = count
     problems = [] if report["balanced"] else ["LEDGER OUT OF BALANCE"]

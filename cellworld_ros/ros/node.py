@@ -20,8 +20,7 @@ import time
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import (Parameter, ParameterEvent, ParameterType, ParameterValue,
-                                SetParametersResult)
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -40,6 +39,7 @@ from ..render.scene import VoxelScene
 from ..render.cloud import MODES as POINTS_MODES
 from ..render.voxels import centres_by_element
 from . import live_view, messages, parameters, requests
+from .agents import AgentPorts, spec_from_values
 from .allocator import keep_large_buffers
 from .brush import Brush
 from .faults import STEPPING, Faults
@@ -104,6 +104,11 @@ class CellworldNode(Node):
         self._camera_timers: dict = {}
         for name in self.cameras.names:
             self._wire_camera(name)
+        world = self.served.state
+        self.served.add_start_agents([
+            spec_from_values({"name": name, **values}, world.origin, world.voxel_size)
+            for name, values in parameters.declare_agents(self).items()])
+        self.agents = AgentPorts(self, self._service, moved=self._agent_moved)
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._service(self._spawn))
@@ -248,8 +253,13 @@ class CellworldNode(Node):
             self._schedule.restart()
             return
         for _ in range(self._schedule.steps_due(self.served.last_step_s())):
+            self.agents.before_step()
             self.served.step(1)
-            self._publish_clock()
+            self._after_step()
+
+    def _after_step(self) -> None:
+        self.agents.after_step()
+        self._publish_clock()
 
     def _publish_clock(self) -> None:
         self.outputs.publish("clock", messages.clock(self.served.state.step,
@@ -259,7 +269,7 @@ class CellworldNode(Node):
         with self.served.lock:
             msg = messages.world_info(self.served.state, self.served.table, self.config.frame_id,
                                       self.config.step_period_s, self.served.scene.name,
-                                      self.served.scene.text, self.served.snapshot_info)
+                                      self.served.scene.text, self.served.run_info)
         self.outputs.publish("world_info", msg)
 
     def _due(self, view: str, force: bool) -> bool:
@@ -331,7 +341,7 @@ class CellworldNode(Node):
         self.outputs.publish("diagnostics", messages.world_diagnostics(
             messages.sim_time(report["step"], self.config.step_period_s), report,
             self.served.table, rate, ms, self.paused, self.faults.summary(),
-            self.outputs.counts()))
+            self.outputs.counts(), self.agents.diagnostics()))
 
     def _log_status(self) -> None:
         rate, ms = self.served.rates()
@@ -377,8 +387,10 @@ class CellworldNode(Node):
         return self._edit_reply("reset_simulation", [], outcome, response)
 
     def _announce_new_world(self) -> None:
-        """After a reset or a load: faults cleared, the world's description and its step."""
+        """After a reset or a load: faults cleared, the agents' topics and services to match,
+        the world's description and its step."""
         self._resume_parts()
+        self.agents.sync()
         self._publish_world_info()
         self._publish_clock()
 
@@ -394,7 +406,8 @@ class CellworldNode(Node):
     def _step_simulation(self, request, response):
         steps = requests.parse("step_simulation", request.parameters).get("steps", 1)
         reason = self.served.step_paused(steps, self.paused, self.config.max_steps_per_call,
-                                         after_each=self._publish_clock)
+                                         after_each=self._after_step,
+                                         before_each=self.agents.before_step)
         return self._accept(response, reason)
 
     @_refusing
@@ -487,6 +500,12 @@ class CellworldNode(Node):
         self.outputs.publish(output_key(name, "pose"), self.cameras.pose_message(
             name, self.config.frame_id, self._stamp()))
 
+    def _agent_moved(self, agent: str, state) -> None:
+        """After a step (or a spawn): the cameras mounted on ``agent`` follow it."""
+        world = self.served.state
+        for name in self.cameras.follow(agent, state, world.voxel_size, world.origin):
+            self._publish_camera_pose(name)
+
     def _set_pose(self, name: str, msg: PoseStamped) -> None:
         moved, warning = self.cameras.set_pose(name, msg, self.config.frame_id)
         if warning:
@@ -495,12 +514,7 @@ class CellworldNode(Node):
             self._publish_camera_pose(name)
 
 
-def _parameter(name: str, value) -> Parameter:
-    if isinstance(value, str):
-        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    else:
-        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
-    return Parameter(name=name, value=v)
+_parameter = messages.parameter
 
 
 USAGE = """usage: cellworld_node [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r OLD:=NEW]...]

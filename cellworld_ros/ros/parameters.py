@@ -13,6 +13,7 @@ from pathlib import Path
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RclpyParameter
 
 from ..render.cloud import MODES as POINTS_MODES
 from .paths import config_dir
@@ -88,6 +89,9 @@ SPECS: dict[str, Spec] = {
                           "what a /clicked_point stroke spawns; 'vacuum' removes matter there"),
     "brush_radius": Spec(0.3, _P.PARAMETER_DOUBLE, "radius of a /clicked_point stroke, metres",
                          low=0.001, high=1000.0),
+    "agent_cmd_timeout_s": Spec(0.5, _P.PARAMETER_DOUBLE,
+                                "an agent whose last cmd_vel is older than this (wall clock) "
+                                "stops", low=0.001, high=3600.0),
 }
 EXECUTORS = ("single_threaded", "events")
 
@@ -126,6 +130,7 @@ class NodeConfig:
     live_view_port: int
     brush_element: str
     brush_radius: float
+    agent_cmd_timeout_s: float
 
 
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
@@ -145,11 +150,13 @@ def declare(node: Node) -> NodeConfig:
     """Declare every parameter and read the config; ConfigError names what is wrong."""
     overrides = set(node._parameter_overrides)  # noqa: SLF001 (rclpy has no public accessor)
     unknown = sorted(overrides - set(SPECS) - {"use_sim_time"}
-                     - camera_parameter_names(node, camera_names_requested(node)))
+                     - camera_parameter_names(node, camera_names_requested(node))
+                     - agent_parameter_names(agent_names_requested(node)))
     if unknown:
         msg = (f"unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(SPECS))}, "
                f"cameras, cameras.<name>.{{{','.join(CAMERA_FIELDS)}}} for each name in "
-               f"cameras, qos_overrides.<camera topic>.publisher.<policy>")
+               f"cameras, qos_overrides.<camera topic>.publisher.<policy>, agents, "
+               f"agents.<name>.{{{','.join(AGENT_FIELDS)}}} for each name in agents")
         raise ConfigError(msg)
     for name, spec in SPECS.items():
         try:
@@ -197,13 +204,13 @@ def config_from_values(v: dict) -> NodeConfig:
         max_edit_cells=v["max_edit_cells"], max_steps_per_call=v["max_steps_per_call"],
         threads=v["threads"], executor=v["executor"], live_view_host=v["live_view_host"],
         live_view_port=v["live_view_port"], brush_element=v["brush_element"],
-        brush_radius=v["brush_radius"])
+        brush_radius=v["brush_radius"], agent_cmd_timeout_s=v["agent_cmd_timeout_s"])
 
 
 #: Parameters that may change while the node runs, and how each is checked.
 RUNTIME = ("step_rate_hz", "points_rate_hz", "points_mode", "markers_rate_hz",
            "markers_max_voxels", "max_edit_cells", "max_steps_per_call", "brush_element",
-           "brush_radius")
+           "brush_radius", "agent_cmd_timeout_s")
 
 
 # -- cameras ----------------------------------------------------------------------------------
@@ -233,6 +240,13 @@ CAMERA_FIELDS: dict[str, Spec] = {
     "rate_hz": Spec(10.0, _P.PARAMETER_DOUBLE, "at most this many frames a second",
                     low=0.01, high=1000.0),
     "renderer": Spec("traversal", _P.PARAMETER_STRING, "'traversal' (default) or 'open3d'"),
+    "mount": Spec("", _P.PARAMETER_STRING,
+                  "the agent the camera rides on ('' = none): its pose follows the agent's "
+                  "eyes after every step, and set_pose is ignored", read_only=True),
+    "mount_offset": Spec(None, _P.PARAMETER_NOT_SET,
+                         "a mounted camera's pose in the agent's body frame (x along yaw, z "
+                         "up): [x, y, z] metres, or [x, y, z, qx, qy, qz, qw]; unset = the "
+                         "eyes' default", read_only=True),
 }
 #: Camera topics whose QoS may be overridden (qos_overrides.<topic>.publisher.<policy>).
 CAMERA_QOS_TOPICS = ("image_raw", "depth/image_raw", "labels/image_raw", "camera_info",
@@ -300,4 +314,73 @@ def declare_cameras(node: Node, defaults: dict[str, object]) -> dict[str, dict[s
             except Exception as exc:  # rclpy raises several types for a bad value
                 msg = f"parameter {full!r}: {exc}"
                 raise ConfigError(msg) from None
+    return out
+
+
+# -- agents -----------------------------------------------------------------------------------
+# ``agents`` names them, then each has ``agents.<name>.<field>`` (read at start; a reset brings
+# them back at these poses). ``position`` is dynamically typed (integers or doubles).
+
+AGENTS_SPEC = Spec([], _P.PARAMETER_STRING_ARRAY,
+                   "agents added at start and at every reset ([] = none); each has "
+                   "agents.<name>.* parameters", read_only=True)
+AGENT_FIELDS: dict[str, Spec] = {
+    "position": Spec(None, _P.PARAMETER_NOT_SET,
+                     "[x, y, z] metres, world frame: the centre of the body's bottom face",
+                     read_only=True),
+    "yaw": Spec(0.0, _P.PARAMETER_DOUBLE, "heading, radians (0 = +x, counter-clockwise)",
+                read_only=True),
+    "size": Spec([1, 1, 2], _P.PARAMETER_INTEGER_ARRAY, "body size in cells [w, d, h]",
+                 read_only=True),
+    "capacity": Spec(1000, _P.PARAMETER_INTEGER, "most cells it can carry",
+                     read_only=True, low=0, high=1_000_000),
+}
+
+
+def agent_parameter(name: str, field: str) -> str:
+    return f"agents.{name}.{field}"
+
+
+def agent_names_requested(node: Node) -> list[str]:
+    """The agent names given as an override (``agents: []`` arrives as no value)."""
+    override = node._parameter_overrides.get("agents")  # noqa: SLF001
+    value = None if override is None else override.value
+    return [str(v) for v in value] if isinstance(value, list) else []
+
+
+def agent_parameter_names(names: list[str]) -> set[str]:
+    return {"agents"} | {agent_parameter(n, f) for n in names for f in AGENT_FIELDS}
+
+
+def declare_agents(node: Node) -> dict[str, dict[str, object]]:
+    """Declare ``agents`` and each agent's fields; their values, by agent and field.
+    ConfigError for a missing position (names are checked when the agent is added)."""
+    try:
+        # declared by type: rclpy takes an empty list for a byte array
+        value = node.declare_parameter("agents", RclpyParameter.Type.STRING_ARRAY,
+                                       descriptor("agents", AGENTS_SPEC)).value
+    except Exception as exc:  # rclpy raises several types for a bad value
+        msg = f"parameter 'agents': {exc}"
+        raise ConfigError(msg) from None
+    names = [] if value is None else list(value)
+    if len(set(names)) != len(names):
+        msg = f"parameter 'agents' must be distinct names, got {names}"
+        raise ConfigError(msg)
+    out: dict[str, dict[str, object]] = {}
+    for name in names:
+        out[name] = {}
+        for field, spec in AGENT_FIELDS.items():
+            full = agent_parameter(name, field)
+            d = descriptor(full, spec)
+            if spec.type == _P.PARAMETER_NOT_SET:
+                d.dynamic_typing = True
+            try:
+                out[name][field] = node.declare_parameter(full, spec.default, d).value
+            except Exception as exc:  # rclpy raises several types for a bad value
+                msg = f"parameter {full!r}: {exc}"
+                raise ConfigError(msg) from None
+        if out[name]["position"] is None:
+            msg = (f"agent {name!r} needs {agent_parameter(name, 'position')} [x, y, z] "
+                   f"(metres, the centre of the body's bottom face)")
+            raise ConfigError(msg)
     return out

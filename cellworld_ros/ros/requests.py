@@ -54,9 +54,10 @@ def _value(p: Parameter):
     }.get(t, lambda: None)()
 
 
-def parse(service: str, parameters: list[Parameter]) -> dict:
-    """The request's parameters by name, checked against the service's schema."""
-    schema = SCHEMAS[service]
+def parse(service: str, parameters: list[Parameter], schemas: dict | None = None) -> dict:
+    """The request's parameters by name, checked against the service's schema (in
+    ``schemas``, default SCHEMAS)."""
+    schema = (SCHEMAS if schemas is None else schemas)[service]
     allowed = ", ".join(f"{n} ({'/'.join(_TYPE_NAMES[t] for t in ts)})" for n, ts in schema.items())
     values: dict = {}
     for p in parameters:

@@ -63,6 +63,9 @@ class ServedWorld:
         self.version = 0  # bumped by every change of the grid
         self.edits_in_run = 0
         self.snapshot_info: dict = {}
+        #: The agents of the node's parameters (AgentSpec: ``add_to(simulation)``, ``as_dict()``),
+        #: added after the scene's at the start and at every reset.
+        self.start_agents: list = []
         self._step_times: deque[float] = deque(maxlen=RATE_WINDOW)
         self._step_stamps: deque[float] = deque(maxlen=RATE_WINDOW)
 
@@ -87,9 +90,11 @@ class ServedWorld:
                 self._step_stamps.append(end)
             self.version += 1
 
-    def step_paused(self, steps: int, paused: bool, limit: int, after_each=None) -> str:
-        """``~/step_simulation``: ``steps`` steps of a paused world, ``after_each()`` after
-        every one (the node publishes ``/clock``); the reply's reason."""
+    def step_paused(self, steps: int, paused: bool, limit: int, after_each=None,
+                    before_each=None) -> str:
+        """``~/step_simulation``: ``steps`` steps of a paused world, ``before_each()`` before
+        (the agents' commands) and ``after_each()`` after every one (odometry, ``/clock``);
+        the reply's reason."""
         if not paused:
             raise requests.RequestError(
                 "refused: the simulation is running; pause it first (~/set_paused true)")
@@ -97,6 +102,8 @@ class ServedWorld:
             raise requests.RequestError(
                 f"steps must be from 1 to max_steps_per_call={limit}, got {steps}")
         for _ in range(steps):
+            if before_each is not None:
+                before_each()
             self.step(1)
             if after_each is not None:
                 after_each()
@@ -141,6 +148,13 @@ class ServedWorld:
             result = self.simulation.remove(region, values.get("element"), self.max_edit_cells)
             return self._outcome(result)
 
+    def apply(self, change) -> EditOutcome:
+        """Any other change of the world (an agent's, ros/agents.py): ``change(simulation)``
+        under the lock, its return value as the outcome's result; an exception from it (a
+        refusal: nothing changed) is no edit."""
+        with self.lock:
+            return self._outcome(change(self.simulation))
+
     def clear(self) -> EditOutcome:
         with self.lock:
             return self._outcome(self.simulation.clear())
@@ -148,15 +162,40 @@ class ServedWorld:
     def reset(self) -> EditOutcome:
         world = self._initial_world()
         with self.lock:
-            return self._continue_from(world, {})
+            return self._continue_from(world, {}, self.start_agents)
 
-    def _continue_from(self, world, snapshot_info: dict) -> EditOutcome:
-        """Replace the world (a reset or a load; the lock is held); counts the cells that
-        changed."""
-        changed = int((self.state.grid != world.grid).sum())
+    def _continue_from(self, world, snapshot_info: dict, agents=()) -> EditOutcome:
+        """Replace the world (a reset or a load; the lock is held) and add ``agents``; counts
+        the cells that changed."""
+        before = self.state.grid.copy()
         self.simulation.replace_world(world)
+        for agent in agents:
+            agent.add_to(self.simulation)
+        changed = int((before != self.state.grid).sum())
         self.snapshot_info = snapshot_info
         return self._outcome(EditResult(changed, world.grid.size - changed, 0), new_run=True)
+
+    def add_start_agents(self, agents: list) -> None:
+        """Add the agents of the node's parameters to the world it starts with; ConfigError
+        names one that cannot be added."""
+        with self.lock:
+            for agent in agents:
+                try:
+                    agent.add_to(self.simulation)
+                except CellworldError as exc:
+                    raise ConfigError(f"agent {agent.name!r}: {exc}") from None
+            self.start_agents = list(agents)
+            self.version += 1
+
+    @property
+    def run_info(self) -> dict:
+        """What ``~/world_info`` adds about this run's start: the snapshot it loaded, or the
+        agents the node added to the scene's."""
+        if self.snapshot_info:
+            return self.snapshot_info
+        if self.start_agents:
+            return {"parameter_agents": [a.as_dict() for a in self.start_agents]}
+        return {}
 
     # -- snapshots ---------------------------------------------------------------------------
     def _snapshot_path(self, name: str) -> Path:
@@ -199,8 +238,9 @@ class ServedWorld:
         with self.lock:
             world = self.simulation.world
             counts = self.simulation.counts()  # one pass over the grid for counts and ledger
-            ledger = world.ledger.as_dict(self.table.names, current=counts)
-            balanced = world.ledger.matches(counts)
+            carried = self.simulation.carried_counts()  # what agents carry is on the ledger
+            ledger = world.ledger.as_dict(self.table.names, current=counts, carried=carried)
+            balanced = world.ledger.matches(counts, carried)
             digest = self.simulation.state_hash()
             step = world.step
         return {"step": step, "counts": counts, "ledger": ledger, "balanced": balanced,

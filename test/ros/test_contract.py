@@ -15,7 +15,9 @@ DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
 
 
 def test_node_graph_matches_the_contract(client):
-    with NodeProcess({"scene": "sand_stream"}):
+    # with one agent (scout), whose topics and services the contract names
+    with NodeProcess({"scene": "sand_stream", "agents": ["scout"],
+                      "agents.scout.position": [0.525, 0.525, 0.05]}):
         node = client.node
         expected_topics = {(t["name"], t["type"]) for t in
                            CONTRACT["publishes"] + CONTRACT["standard_publishes"]}

@@ -87,6 +87,10 @@ class CameraRig:
     def set_pose(self, name: str, msg: PoseStamped, frame_id: str) -> tuple[bool, str | None]:
         """Move camera ``name`` to the pose of ``msg``: (moved, a warning to log or None)."""
         state = self.states[name]
+        if state.settings.mount:
+            warn = state.bad_poses.should_warn()  # one warning: a mount stays mounted
+            return False, (f"camera {name!r} is mounted on agent {state.settings.mount!r}: "
+                           f"set_pose ignored (further ones silently)") if warn else None
         try:
             pose = pose_from_message(msg, frame_id)
         except CameraError as exc:
@@ -96,6 +100,20 @@ class CameraRig:
         state.bad_poses.good()
         state.move(pose)
         return True, None
+
+    def follow(self, agent: str, state, voxel_size: float, origin) -> list[str]:
+        """Move the cameras mounted on ``agent`` (an AgentState) to its eyes: the names of
+        those whose pose changed."""
+        from ...render.mount import mounted_pose
+        moved = []
+        for name, camera in self.states.items():
+            if camera.settings.mount != agent:
+                continue
+            pose = mounted_pose(state, voxel_size, origin, camera.settings.mount_offset)
+            if pose != camera.pose:
+                camera.move(pose)
+                moved.append(name)
+        return moved
 
     def pose_message(self, name: str, frame_id: str, stamp) -> PoseStamped:
         return messages.pose_stamped(self.states[name].pose, frame_id, stamp)

@@ -22,6 +22,9 @@ class CameraSettings:
     pose: Pose  # as the parameters place it (set_pose may move the camera from there)
     rate_hz: float
     renderer: str
+    mount: str = ""  # the agent it rides on ('' = none)
+    #: its pose in the agent's body frame: (position xyz, quaternion xyzw), None = the eyes'
+    mount_offset: tuple | None = None
 
     def camera(self, pose: Pose | None = None) -> Camera:
         return Camera(self.intrinsics, pose or self.pose)
@@ -42,10 +45,14 @@ def _vector(name: str, field: str, value, count: int) -> list[float]:
     return [float(v) for v in items]
 
 
+#: Fields a camera's values may lack (their defaults: not mounted).
+OPTIONAL_FIELDS = ("mount", "mount_offset")
+
+
 def settings_from_values(name: str, values: dict) -> CameraSettings:
     """The settings of camera ``name`` from its field values; CameraError names the parameter
     that is wrong and what is allowed."""
-    missing = sorted(set(CAMERA_FIELDS) - set(values))
+    missing = sorted(set(CAMERA_FIELDS) - set(values) - set(OPTIONAL_FIELDS))
     if missing:
         msg = f"camera {name!r} lacks {', '.join(missing)}"
         raise CameraError(msg)
@@ -81,7 +88,24 @@ def settings_from_values(name: str, values: dict) -> CameraSettings:
     except CameraError as exc:
         text = str(exc)
         raise CameraError(text if text.startswith(where) else f"{where}: {text}") from None
-    return CameraSettings(name, intrinsics, pose, rate, values["renderer"])
+    mount = values.get("mount") or ""
+    offset = values.get("mount_offset")
+    if _unset(offset):
+        offset = None
+    else:
+        items = list(offset) if isinstance(offset, (list, tuple, array.array)) else [offset]
+        count = 7 if len(items) == 7 else 3
+        numbers = _vector(name, "mount_offset", items, count)
+        try:
+            rotation = Pose.of(numbers[:3], numbers[3:] if count == 7 else [0, 0, 0, 1])
+        except CameraError as exc:
+            raise CameraError(f"{camera_parameter(name, 'mount_offset')}: {exc}") from None
+        offset = (tuple(numbers[:3]), tuple(float(q) for q in rotation.orientation))
+    if offset is not None and not mount:
+        msg = (f"{camera_parameter(name, 'mount_offset')} needs "
+               f"{camera_parameter(name, 'mount')} (the agent the camera rides on)")
+        raise CameraError(msg)
+    return CameraSettings(name, intrinsics, pose, rate, values["renderer"], mount, offset)
 
 
 def split_camera_parameter(full: str) -> tuple[str, str] | None:
