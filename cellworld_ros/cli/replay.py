@@ -12,14 +12,19 @@ from __future__ import annotations
 
 from collections import defaultdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 
-from ..core import (Simulation, build_world, element_table_from_dict, load_snapshot,
-                    scene_from_dict)
-from ..core.errors import CellworldError
 from .errors import CliError
 from .runs import RUN_STARTS, Edit, Run, read_runs
+
+if TYPE_CHECKING:
+    from ..core import Simulation
+
+# The core library (and numba with it) is imported where a replay needs it, not here: every
+# cellworld command imports this module to list it, and numba alone would add about a second
+# to each of them.
 
 
 def register(commands) -> None:
@@ -44,12 +49,15 @@ class Mismatch(CliError):
 
 # -- rebuilding a run's start ------------------------------------------------------------------
 def table_of(info: dict):
+    from ..core import element_table_from_dict
     return element_table_from_dict({"elements": info["elements"], "reactions": info["reactions"]},
                                    source="~/world_info")
 
 
 def initial_world(run: Run, table, worlds_dir: Path):
     """The world the run starts from: the scene's, or the snapshot the run loaded."""
+    from ..core import build_world, load_snapshot, scene_from_dict
+    from ..core.errors import CellworldError
     info = run.info
     snapshot = info.get("snapshot")
     if snapshot:
@@ -152,6 +160,7 @@ def check_run(run: Run, target) -> str:
     """Drive ``target`` through the run and compare every hash; a summary line, or Mismatch
     at the first difference. A /diagnostics hash of step S may have been taken before or
     after any of the edits at step S, so it must equal one of those states."""
+    from ..core.errors import CellworldError
     check_seq(run)
     edits = run.edits
     digest = target.start(run)

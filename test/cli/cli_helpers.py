@@ -4,6 +4,7 @@ node in another, a recorder, bags read back (import as ``from cli_helpers import
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -44,14 +45,18 @@ def start_node(worlds: Path, **params) -> NodeProcess:
 class Recording:
     """``cellworld record`` in its own process, started and ready."""
 
-    def __init__(self, bag: Path, *args: str) -> None:
+    def __init__(self, bag: Path, *args: str, timeout: float = 60.0) -> None:
         self.bag = bag
         self.proc = subprocess.Popen([str(CELLWORLD), "record", "-o", str(bag), *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stderr.readline()
+        # a recorder that never starts (no node: it waits for its topics) must fail the test,
+        # not hang the suite on a read
+        started, _, _ = select.select([self.proc.stderr], [], [], timeout)
+        line = self.proc.stderr.readline() if started else ""
         if not line.startswith("recording"):
             self.proc.kill()
-            pytest.fail(f"recorder did not start: {line}{self.proc.stderr.read()}")
+            rest = self.proc.stderr.read()
+            pytest.fail(f"recorder did not start within {timeout} s: {line}{rest}")
         time.sleep(1.0)  # the latched history arrives
 
     def stop(self, sig: int = signal.SIGINT) -> tuple[int, str, str]:

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -73,16 +74,29 @@ def test_a_usage_error_exits_2(args):
     assert "usage:" in result.stderr
 
 
-@pytest.mark.parametrize("args", [
+UNREACHED = [
     ["info"], ["watch"], ["spawn", "sand", "--box", "0", "0", "0", "1", "1", "1"],
     ["remove", "--sphere", "1", "1", "1", "1"], ["clear"], ["reset"], ["pause"], ["resume"],
     ["step", "1"], ["save", "x"], ["load", "x"], ["worlds"], ["param", "list"],
     ["param", "get", "seed"], ["param", "set", "step_rate_hz", "5"],
-])
-def test_no_node_in_reach_exits_1_within_the_timeout(args):
-    start = time.monotonic()
-    result = cellworld(*args, "--node", "/nobody_here", "--timeout", "1.5")
-    elapsed = time.monotonic() - start
+]
+
+
+@pytest.fixture(scope="module")
+def unreached() -> dict[tuple[str, ...], tuple[subprocess.CompletedProcess, float]]:
+    """Each command of UNREACHED aimed at a node nobody runs: its result and how long it took.
+    Each one mostly waits (its timeout, the diagnostics), so they run three at a time."""
+    def run(args: list[str]) -> tuple[subprocess.CompletedProcess, float]:
+        start = time.monotonic()
+        result = cellworld(*args, "--node", "/nobody_here", "--timeout", "1.5")
+        return result, time.monotonic() - start
+    with ThreadPoolExecutor(3) as pool:
+        return dict(zip(map(tuple, UNREACHED), pool.map(run, UNREACHED)))
+
+
+@pytest.mark.parametrize("args", UNREACHED)
+def test_no_node_in_reach_exits_1_within_the_timeout(args, unreached):
+    result, elapsed = unreached[tuple(args)]
     assert result.returncode == 1, (result.stdout, result.stderr)
     assert "no node /nobody_here in reach after 1.5 s" in result.stderr
     assert f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')}" in result.stderr

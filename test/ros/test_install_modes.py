@@ -78,8 +78,11 @@ def test_a_non_editable_install_runs_on_its_own_package_data(prefix_install, cli
                            env=env, cwd=tmp_path, capture_output=True, text=True, check=True)
     assert where.stdout.startswith(str(site))  # not the checkout's code
     node_script = prefix / "bin" / "cellworld_node"
+    # Serving the world is what shows the install's own code and data at work. Its kernels are
+    # the checkout's, compiled again only because numba caches by source path: no waiting for
+    # that compile here (the tests of the checkout's node wait for theirs).
     with NodeProcess(SMALL, command=[str(node_script)], env=env, cwd=tmp_path,
-                     ready_timeout=240) as node:
+                     wait_for_kernel=False) as node:
         info = client.wait_for(client.collect("/cellworld/world_info", String), timeout=30)
         assert "sand_stream" in info.data
         assert f"data from {prefix / 'share' / 'cellworld_ros' / 'config'}" in node.output()

@@ -89,7 +89,10 @@ def test_colcon_build_installs_a_runnable_executable(tmp_path, client):
               f"-p scene:=sand_stream -p start_paused:=true")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "numba_cache")
-    with NodeProcess(command=["bash", "-c", script], env=env, ready_timeout=180) as node:
+    # started and publishing is the point; its cache is empty, so waiting for the step kernel
+    # would wait out a cold compile of the checkout's own kernels (minutes on two cores)
+    with NodeProcess(command=["bash", "-c", script], env=env, ready_timeout=180,
+                     wait_for_kernel=False) as node:
         info = client.wait_for(client.collect("/cellworld/world_info", String), timeout=30)
         assert "sand_stream" in info.data
         assert "install/cellworld_ros/share/cellworld_ros" in node.output()
