@@ -41,6 +41,8 @@ VOXELS_K = 15
 #: The ``render_mode="rgb_array"`` frame: pixels and field of view of the framing camera.
 RENDER_SIZE = (320, 240)
 RENDER_FOV_DEG = 60.0
+#: The render camera's distance, as a fraction of ``camera.framing``'s.
+RENDER_DISTANCE = 0.7
 VOXEL_SIZE = 0.1
 MAX_AGENTS = 8
 #: Headings an agent starts with (radians): one of the four axes, drawn per agent.
@@ -167,6 +169,8 @@ class CellworldEnv(gymnasium.Env):
         low = np.asarray(w.origin, np.float64)
         position, target = framing(low, low + np.array(w.shape) * w.voxel_size,
                                    self._render_intrinsics)
+        # closer than the node's framing: a task world is flat, its floor fills the frame
+        position = target + RENDER_DISTANCE * (position - target)
         camera = Camera(self._render_intrinsics, Pose.looking_at(position, target))
         return self._render(camera).rgb
 

@@ -2,6 +2,7 @@
 
     .venv/bin/python test/envs/measure.py rates [--seeds 100]   # scripted and random success
     .venv/bin/python test/envs/measure.py pictures docs/envs    # <task>_start.png, <task>_solved.png
+    .venv/bin/python test/envs/measure.py steps                 # ms per step, per observation set
 
 Seeds 0 to N-1; the random policy of seed s draws its actions from default_rng(1000 + s), as
 the tests do.
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +52,35 @@ def rates(seeds: int) -> None:
               f"| {np.mean(steps):.0f}, {max(steps)} |", flush=True)
 
 
+def steps(count: int = 300) -> None:
+    """Milliseconds per step (uniformly random actions, the observations built every step)
+    of Dig with each observation set, and of its parallel env with 8 agents."""
+    from cellworld_ros.envs import DEFAULT_OBSERVATIONS, OBSERVATIONS, parallel_env
+    print("| env | observations | ms per step (median of 3 runs) |")
+    print("|---|---|---|")
+    for label, make, observations in (
+            ("Dig-v0", lambda o: TASKS["Dig"](observations=o), DEFAULT_OBSERVATIONS),
+            ("Dig-v0", lambda o: TASKS["Dig"](observations=o), ("rgb",)),
+            ("Dig-v0", lambda o: TASKS["Dig"](observations=o), OBSERVATIONS),
+            ("parallel Dig, 8 agents", lambda o: parallel_env("Dig", 8, observations=o),
+             DEFAULT_OBSERVATIONS)):
+        env = make(observations)
+        rng = np.random.default_rng(0)
+        runs = []
+        for run in range(4):  # the first warms the JIT and the renderer
+            env.reset(seed=run)
+            start = time.perf_counter()
+            for _ in range(count):
+                if hasattr(env, "possible_agents"):
+                    env.step({a: int(rng.integers(10)) for a in env.possible_agents})
+                    if not env.agents:
+                        env.reset(seed=run)
+                elif any(env.step(int(rng.integers(10)))[2:4]):
+                    env.reset(seed=run)
+            runs.append((time.perf_counter() - start) / count * 1000)
+        print(f"| {label} | {'+'.join(observations)} | {np.median(runs[1:]):.2f} |", flush=True)
+
+
 def pictures(directory: Path, seed: int = 0) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -73,10 +104,13 @@ def main() -> None:
     sub = parser.add_subparsers(dest="what", required=True)
     sub.add_parser("rates").add_argument("--seeds", type=int, default=20)
     sub.add_parser("pictures").add_argument("directory", type=Path)
+    sub.add_parser("steps")
     args = parser.parse_args()
     set_threads(1)  # small worlds: one thread is faster
     if args.what == "rates":
         rates(args.seeds)
+    elif args.what == "steps":
+        steps()
     else:
         pictures(args.directory)
 
