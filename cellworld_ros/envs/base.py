@@ -112,9 +112,10 @@ class CellworldEnv(gymnasium.Env):
         self.camera = Intrinsics(int(camera_size[0]), int(camera_size[1]), CAMERA_FOV_DEG)
         self._render_intrinsics = Intrinsics(int(render_size[0]), int(render_size[1]),
                                              RENDER_FOV_DEG)
-        self._solid = np.array([e.state == "solid" for e in self._elements()], dtype=bool)
-        self._agent_id = self.table.id_of("agent")
-        self._solid[self._agent_id] = False  # a body is no matter a task counts
+        # the ids a task counts as matter that stands: solids, but not the bodies
+        self._solid = np.zeros(self.table.size, dtype=bool)
+        for element in self.table.elements:
+            self._solid[element.id] = element.state == "solid" and element.name != "agent"
         self.observation_space = self._observation_space()
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.sim: Simulation | None = None
@@ -138,7 +139,8 @@ class CellworldEnv(gymnasium.Env):
         raise NotImplementedError
 
     # -- Gymnasium -----------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
         super().reset(seed=seed)
         layout = self._generate()
         if len(layout.starts) != self.n_agents:
@@ -157,7 +159,7 @@ class CellworldEnv(gymnasium.Env):
         self._success = False
         return self.observe(self.names[0]), self.info(0)
 
-    def step(self, action):
+    def step(self, action) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         rewards, terminated, truncated = self.advance([action])
         return self.observe(self.names[0]), float(rewards[0]), terminated, truncated, self.info(0)
 
@@ -231,10 +233,6 @@ class CellworldEnv(gymnasium.Env):
         return info
 
     # -- helpers -------------------------------------------------------------------------------
-    def _elements(self):
-        by_id = {e.id: e for e in self.table.elements}
-        return [by_id.get(i) or _Wall for i in range(self.table.size)]
-
     def _need_reset(self) -> None:
         if self.sim is None:
             msg = f"{self.task}: call reset() before step(), observe() or render()"
@@ -317,9 +315,3 @@ class CellworldEnv(gymnasium.Env):
             raise RuntimeError(msg)
         chosen = self.np_random.choice(candidates, size=self.n_agents, replace=False)
         return [(int(xs[c]), int(ys[c]), z) for c in chosen]
-
-
-class _Wall:
-    """Stands for the table's extra id (the box's walls) among the elements."""
-
-    state = "wall"

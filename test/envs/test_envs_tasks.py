@@ -134,3 +134,40 @@ def test_parallel_episodes_conserve_matter(task):
     while env.agents:
         env.step({a: int(rng.integers(10)) for a in env.agents})
         assert env.world.sim.balanced()
+
+
+def test_the_camera_observations_come_from_the_agents_own_eyes():
+    """Walked up to the Tunnel's barrier and facing it, the agent sees stone close by in the
+    middle of its images; turned round, it does not."""
+    env = TASKS["Tunnel"](observations=("rgb", "depth", "labels", "state"))
+    obs, _ = env.reset(seed=1)
+    stone = env.table.id_of("stone")
+    for _ in range(40):
+        if front_of(float(obs["state"]["yaw"][0])) != (1, 0):
+            obs, *_ = env.step(TURN_LEFT)
+        else:
+            obs, *_ = env.step(FORWARD)
+    h, w = obs["labels"].shape
+    middle = (slice(h // 2 - 4, h // 2 + 4), slice(w // 2 - 4, w // 2 + 4))
+    assert (obs["labels"][middle] == stone).all()
+    assert obs["depth"][middle].max() < 2 * env.sim.world.voxel_size
+    for _ in range(2):
+        obs, *_ = env.step(TURN_LEFT)
+    assert not (obs["labels"][middle] == stone).all()
+    assert obs["depth"][middle].min() > 2 * env.sim.world.voxel_size
+
+
+def test_parallel_rewards_are_each_agents_in_dig_and_the_teams_in_build():
+    from cellworld_ros.envs import parallel_env
+    for task, own in (("Dig", True), ("Build", False)):
+        env = parallel_env(task, agents=2)
+        observations, _ = env.reset(seed=0)
+        policy = POLICIES[task](0)
+        returns = {a: 0.0 for a in env.agents}
+        while env.agents:  # agent_0 works, agent_1 stands still
+            observations, rewards, *_ = env.step(
+                {"agent_0": policy(observations["agent_0"]), "agent_1": NOOP})
+            for a, r in rewards.items():
+                returns[a] += r
+        assert returns["agent_0"] > 0
+        assert returns["agent_1"] == (0.0 if own else returns["agent_0"])
