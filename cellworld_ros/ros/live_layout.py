@@ -3,7 +3,8 @@
 Built with the SDK's ``foxglove.layouts``: a 3D panel with the world (the cloud as cubes, the
 voxel grid and the markers one click away), the camera frames and the brush (its "publish
 point" tool sends ``/clicked_point``); the default camera's image; the diagnostics; a spawn
-button and the node's parameters. ``cellworld_layout`` rewrites the file; a test rebuilds it
+button and the node's parameters; the default agent's camera, a Teleop panel on its ``cmd_vel``
+and its state. ``cellworld_layout`` rewrites the file; a test rebuilds it
 and compares.
 """
 
@@ -21,6 +22,11 @@ from .paths import config_dir
 FILE = "foxglove_layout.json"
 #: The camera the layout shows (the node's default camera).
 CAMERA = "main"
+#: The agent the layout drives and watches, and the camera riding on it (config/cellworld.yaml).
+AGENT, AGENT_CAMERA = "scout", "scout_eye"
+#: Teleop messages a second while a button is held: well within the node's 0.5 s
+#: agent_cmd_timeout_s, so the agent does not stop between two.
+TELEOP_RATE_HZ = 10.0
 #: What the spawn button sends: a ball of sand above the island's summit.
 SPAWN_REQUEST = {"parameters": [
     {"name": "sphere", "value": {"type": 8, "double_array_value": [6.4, 6.4, 5.5, 0.4]}},
@@ -51,12 +57,30 @@ def build(node: str = "/cellworld", frame_id: str = "world", camera: str = CAMER
     spawn = fl.ServiceCallPanel(title="spawn", config=fl.ServiceCallConfig(
         service_name=f"{node}/spawn", request_payload=json.dumps(SPAWN_REQUEST, indent=2),
         button_text="spawn sand", editing_mode=True, layout="vertical"))
+    agent = f"{node}/agents/{AGENT}"
+    teleop = fl.TeleopPanel(title=f"drive {AGENT}", config=fl.TeleopConfig(
+        topic=f"{agent}/cmd_vel", publish_rate=TELEOP_RATE_HZ, auto_send_stop_on_release=True,
+        up_button=fl.TeleopButton(field="linear-x", value=0.5),
+        down_button=fl.TeleopButton(field="linear-x", value=-0.5),
+        left_button=fl.TeleopButton(field="angular-z", value=1.0),
+        right_button=fl.TeleopButton(field="angular-z", value=-1.0)))
+    eye = fl.ImagePanel(title=f"camera {AGENT_CAMERA}", config=fl.ImageConfig(
+        image_mode=fl.ImageModeConfig(
+            image_topic=f"{node}/camera/{AGENT_CAMERA}/image_raw",
+            calibration_topic=f"{node}/camera/{AGENT_CAMERA}/camera_info")))
+    state = fl.RawMessagesPanel(title=f"{AGENT} state", config=fl.RawMessagesConfig(
+        topic_path=f"{agent}/state.data"))
     side = fl.SplitContainer(direction="column", items=[
         fl.SplitItem(proportion=2, content=image),
         fl.SplitItem(proportion=1, content=diagnostics),
         fl.SplitItem(proportion=2, content=fl.TabContainer(tabs=[
             fl.TabItem(title="spawn", content=spawn),
             fl.TabItem(title="parameters", content=fl.ParametersPanel())])),
+        fl.SplitItem(proportion=2, content=fl.SplitContainer(direction="row", items=[
+            fl.SplitItem(proportion=1, content=eye),
+            fl.SplitItem(proportion=1, content=fl.TabContainer(tabs=[
+                fl.TabItem(title=f"drive {AGENT}", content=teleop),
+                fl.TabItem(title="state", content=state)]))])),
     ])
     return fl.Layout(content=fl.SplitContainer(direction="row", items=[
         fl.SplitItem(proportion=3, content=three_d), fl.SplitItem(proportion=2, content=side)]))

@@ -80,7 +80,9 @@ CAMERA_POSE = re.compile(r"/camera/(?P<name>[^/]+)/pose$")
 
 
 def _accepts_client_messages(topic: str) -> bool:
-    return topic == "/clicked_point" or topic.endswith("/set_pose")
+    # an agent's cmd_vel: Foxglove's Teleop panel drives it (config/foxglove_layout.json)
+    return (topic == "/clicked_point" or topic.endswith("/set_pose")
+            or topic.endswith("/cmd_vel"))
 
 
 @dataclass

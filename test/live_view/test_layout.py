@@ -2,7 +2,10 @@
 
 import json
 
+import yaml
+
 from cellworld_ros.ros import live_layout, live_view
+from cellworld_ros.ros.parameters import SPECS
 from cellworld_ros.ros.paths import config_dir
 
 
@@ -24,3 +27,42 @@ def test_layout_shows_the_channels_the_live_view_serves():
     text = json.dumps(layout)
     for name in ("/cellworld/spawn", "/diagnostics", "/cellworld/camera/main/image_raw"):
         assert name in text
+
+
+
+def _panels(item) -> list[dict]:
+    """Every panel of a layout's content tree."""
+    if isinstance(item, dict):
+        if item.get("type") == "panel":
+            return [item]
+        return [p for value in item.values() for p in _panels(value)]
+    if isinstance(item, list):
+        return [p for value in item for p in _panels(value)]
+    return []
+
+
+def test_layout_drives_and_watches_the_default_agent():
+    """A Teleop panel on the default configuration's agent, the camera on it, its state; the
+    live view takes the Teleop panel's messages."""
+    config = yaml.safe_load((config_dir() / "cellworld.yaml").read_text())
+    params = next(iter(config.values()))["ros__parameters"]
+    agent, camera = live_layout.AGENT, live_layout.AGENT_CAMERA
+    assert agent in params["agents"] and params[f"cameras.{camera}.mount"] == agent
+    panels = _panels(json.loads((config_dir() / live_layout.FILE).read_text())["content"])
+    by_type = {}
+    for panel in panels:
+        by_type.setdefault(panel["panelType"], []).append(panel.get("config", {}))
+    [teleop] = by_type["Teleop"]
+    assert teleop["topic"] == f"/cellworld/agents/{agent}/cmd_vel"
+    # repeated faster than the node's command timeout, which would stop the agent between two
+    assert teleop["publishRate"] > 1.0 / SPECS["agent_cmd_timeout_s"].default
+    assert teleop["upButton"] == {"field": "linear-x", "value": 0.5}
+    assert teleop["leftButton"]["field"] == "angular-z" and teleop["leftButton"]["value"] > 0
+    assert teleop["autoSendStopOnRelease"] is True
+    images = {c["imageMode"]["imageTopic"] for c in by_type["Image"]}
+    assert images == {"/cellworld/camera/main/image_raw",
+                      f"/cellworld/camera/{camera}/image_raw"}
+    assert [c["topicPath"] for c in by_type["RawMessages"]] == [
+        f"/cellworld/agents/{agent}/state.data"]
+    assert live_view._accepts_client_messages(teleop["topic"])
+    assert not live_view._accepts_client_messages(f"/cellworld/agents/{agent}/odom")
