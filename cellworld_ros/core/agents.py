@@ -40,8 +40,11 @@ MAX_REACH = 8
 MAX_VIEW = 65
 #: How far around a removed body the cells it carried may go back.
 RETURN_MARGIN = 8
-#: |velocity| below this many cells per step (progress stays below two cells).
+#: |velocity| below this many cells per step (progress stays below two cells), |turn rate|
+#: below half a turn per step; the same bounds in the core's fixed point.
 MAX_SPEED = 2.0
+MAX_SPEED_FIXED = 2 * kernel.ONE - 1
+MAX_TURN_FIXED = kernel.ONE // 2 - 1
 #: The element every body is made of.
 AGENT_ELEMENT = "agent"
 
@@ -119,15 +122,13 @@ class Agents:
         """The inverse of :meth:`to_dict`; ValueError, KeyError or TypeError when malformed."""
         names = [str(n) for n in data["names"]]
         n = len(names)
-        ints = np.asarray(data["ints"], dtype=np.int64).reshape(n, -1)
-        carried = np.asarray(data["carried"], dtype=np.int64).reshape(n, -1)
-        tool = np.asarray(data["tool"], dtype=np.int64).reshape(n, -1)
-        if int(data["columns"]) != kernel.COLUMNS or ints.shape[1] != kernel.COLUMNS:
-            msg = f"agents have {ints.shape[1]} columns; this build has {kernel.COLUMNS}"
+        if int(data["columns"]) != kernel.COLUMNS:
+            msg = f"agents have {data['columns']} columns; this build has {kernel.COLUMNS}"
             raise ValueError(msg)
-        if carried.shape[1] != table_size or tool.shape[1] != table_size:
-            msg = "agents' carried counts do not match the element table"
-            raise ValueError(msg)
+        # reshape raises ValueError where the numbers do not fit n rows
+        ints = np.asarray(data["ints"], dtype=np.int64).reshape(n, kernel.COLUMNS)
+        carried = np.asarray(data["carried"], dtype=np.int64).reshape(n, table_size)
+        tool = np.asarray(data["tool"], dtype=np.int64).reshape(n, table_size)
         if names != sorted(names) or len(set(names)) != n or not all(
                 NAME_PATTERN.fullmatch(name) for name in names):
             msg = f"agent names must be distinct valid names in sorted order, got {names!r}"
@@ -177,6 +178,7 @@ class AgentState:
     blocked: dict | None
     moved: tuple[int, int, int]
     command: tuple[float, float, float, bool]
+    command_fixed: tuple[int, int, int, bool]
     last_tool: ToolResult | None
     supported: bool
 
@@ -292,15 +294,18 @@ def state_of(agents: Agents, a: int, names: dict[int, str], supported: bool) -> 
         last_tool = ToolResult(dug=dug, placed=moved - dug, carried=int(agents.carried[a].sum()),
                                per_element={names[e]: int(n)
                                             for e, n in enumerate(agents.tool[a]) if n})
-    command = (row[kernel.CMD_FORWARD] / kernel.ONE, row[kernel.CMD_LATERAL] / kernel.ONE,
-               row[kernel.CMD_TURN] / kernel.ONE * 2 * math.pi, bool(row[kernel.CMD_JUMP]))
+    fixed = (row[kernel.CMD_FORWARD], row[kernel.CMD_LATERAL], row[kernel.CMD_TURN],
+             bool(row[kernel.CMD_JUMP]))
+    command = (fixed[0] / kernel.ONE, fixed[1] / kernel.ONE, fixed[2] / kernel.ONE * 2 * math.pi,
+               fixed[3])
     quadrant = kernel.front_quadrant(row[kernel.YAW])
     front = ((1, 0), (0, 1), (-1, 0), (0, -1))[quadrant]
     return AgentState(name=agents.names[a], cells=(lo, hi), size=size,
                       yaw=yaw_from_fixed(row[kernel.YAW]), yaw_fixed=row[kernel.YAW], front=front,
                       carried=carried, capacity=row[kernel.CAPACITY], blocked=blocked,
                       moved=(row[kernel.MOVED_X], row[kernel.MOVED_Y], row[kernel.MOVED_Z]),
-                      command=command, last_tool=last_tool, supported=supported)
+                      command=command, command_fixed=fixed, last_tool=last_tool,
+                      supported=supported)
 
 
 # -- operations on a world ---------------------------------------------------------------------

@@ -92,9 +92,8 @@ class Simulation:
         """Forget the settled tiles within one cell of the box ``bounds`` (lo, hi inclusive)."""
         if bounds is None:
             return
-        lo = np.maximum(bounds[0] - 1, 0) // TILE
-        hi = np.minimum(bounds[1] + 1, np.array(self.world.shape) - 1) // TILE
-        self._stable[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1] = 0
+        lo, hi = (int(v) for v in bounds[0]), (int(v) for v in bounds[1])
+        bodies.kernel.forget_tiles(self._stable, TILE, self.world.shape, *lo, *hi)
 
     # -- agents ------------------------------------------------------------------------------
     def add_agent(self, name: str, cell, yaw: float = 0.0, size=bodies.DEFAULT_SIZE,
@@ -144,18 +143,35 @@ class Simulation:
         """A velocity held until changed: ``forward`` and ``lateral`` (+ = left) in cells per
         step, ``turn`` in radians per step (+ = counter-clockwise); ``jump`` asks for a jump
         every step the body can."""
-        a = self.world.agents.index(name)
+        self.world.agents.index(name)  # an unknown name first
         forward = bodies.check_number("forward", forward, bodies.MAX_SPEED)
         lateral = bodies.check_number("lateral", lateral, bodies.MAX_SPEED)
         turn = bodies.check_number("turn", turn, np.pi)
         if not isinstance(jump, (bool, np.bool_)):
             msg = f"jump must be true or false, got {jump!r}"
             raise EditError(msg)
+        speed, rate = bodies.MAX_SPEED_FIXED, bodies.MAX_TURN_FIXED
+        clamp = lambda value, limit: max(-limit, min(limit, value))  # noqa: E731 (rounding)
+        self.command_fixed(name, clamp(bodies.speed_to_fixed(forward), speed),
+                           clamp(bodies.speed_to_fixed(lateral), speed),
+                           clamp(bodies.turn_rate_to_fixed(turn), rate), bool(jump))
+
+    def command_fixed(self, name: str, forward: int, lateral: int, turn: int,
+                      jump: bool) -> None:
+        """:meth:`command` in the core's own units, as the state hash and replay see it:
+        1/65536 cell per step and 1/65536 turn per step (``AgentState.command_fixed``)."""
+        a = self.world.agents.index(name)
+        limits = (("forward", forward, bodies.MAX_SPEED_FIXED),
+                  ("lateral", lateral, bodies.MAX_SPEED_FIXED),
+                  ("turn", turn, bodies.MAX_TURN_FIXED))
+        for what, value, limit in limits:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                    or abs(value) > limit:
+                msg = f"{what} must be a whole number from {-limit} to {limit}, got {value!r}"
+                raise EditError(msg)
         row = self.world.agents.ints[a]
         k = bodies.kernel
-        row[k.CMD_FORWARD] = bodies.speed_to_fixed(forward)
-        row[k.CMD_LATERAL] = bodies.speed_to_fixed(lateral)
-        row[k.CMD_TURN] = bodies.turn_rate_to_fixed(turn)
+        row[k.CMD_FORWARD], row[k.CMD_LATERAL], row[k.CMD_TURN] = forward, lateral, turn
         row[k.CMD_JUMP] = int(bool(jump))
 
     def dig(self, name: str, target="front", count: int = 1, reach: int = 1) -> ToolResult:

@@ -258,6 +258,8 @@ def test_what_does_not_fit_back_is_booked_as_removed(table):
     (lambda s: s.command("scout", forward=float("inf")), "finite"),
     (lambda s: s.command("scout", forward=2.0), "below 2.0"),
     (lambda s: s.command("nobody", forward=1.0), "no agent named 'nobody'"),
+    (lambda s: s.command_fixed("scout", 2**17, 0, 0, False), "forward must be a whole number"),
+    (lambda s: s.command_fixed("scout", 0, 0, 0.5, False), "turn must be a whole number"),
     (lambda s: s.act("scout", "fly"), "unknown action"),
     (lambda s: s.act_all([1, 2]), "1 action codes"),
     (lambda s: s.dig("scout", count=0), "count"),
@@ -281,6 +283,7 @@ def test_velocity_commands_move_by_progress_and_turn(table):
     sim = make_sim(floor_world((10, 10, 4)), table)
     sim.add_agent("driver", (2, 2, 1))
     sim.command("driver", forward=0.5)
+    assert sim.agent("driver").command_fixed == (32768, 0, 0, False)
     sim.step(4)
     assert sim.agent("driver").cells[0] == (4, 2, 1)  # half a cell a step
     sim.command("driver", turn=math.pi / 2)

@@ -6,7 +6,7 @@ import pytest
 from cellworld_ros.core import cells
 from worlds import make_sim
 
-STONE, SAND, WATER, LAVA, STEAM, OIL = 1, 2, 3, 4, 5, 6
+STONE, SAND, WATER, LAVA, STEAM, OIL = 1, 2, 3, 4, 5, 7  # 6 is agent
 
 
 def settle(sim, max_steps=6000, quiet=100, each_step=None):

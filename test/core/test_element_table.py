@@ -18,6 +18,7 @@ def test_default_table_is_the_papers(table):
         (2, "sand", "solid", 4, ("gravity", "slide")),
         (3, "water", "liquid", 2, ("gravity", "slide", "flow")),
         (4, "lava", "liquid", 3, ("gravity", "slide", "flow")), (5, "steam", "gas", 1, ("unbound",)),
+        (6, "agent", "solid", 6, ()),  # the agents' bodies: never moved by the automaton
     ]
     assert [(r.reactants, r.products) for r in table.reactions] == [
         (("lava", "water"), ("stone", "stone")), (("steam", "water"), ("water", "water"))]

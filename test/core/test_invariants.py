@@ -10,7 +10,7 @@ from worlds import make_sim, random_grid
 def test_ledger_balances_after_every_step_and_every_random_edit(table):
     rng = np.random.default_rng(7)
     sim = make_sim(random_grid((16, 14, 12), table, 0.35, 7), table, seed=7)
-    names = [e.name for e in table.elements if e.id]
+    names = [e.name for e in table.elements if e.id and e.name != "agent"]  # edits refuse agent
     nonvacuum = int((sim.world.grid != 0).sum())
     edits = 0
     for step in range(3000):

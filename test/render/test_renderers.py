@@ -133,7 +133,8 @@ def test_the_traversal_agrees_with_the_open3d_cast(table):
     terrain[:, :, 4:6][terrain[:, :, 4:6] == 0] = table.id_of("water")
     terrain[10:13, 8:11, 9:12] = table.id_of("lava")
     terrain[2:5, 2:5, 12:15] = table.id_of("steam")
-    scenes = [random_grid((24, 20, 16), table, 0.08, seed=2), terrain,
+    terrain[20:22, 3:5, 4:6] = table.id_of("agent")  # a body renders like any matter
+    scenes = [random_grid((24, 20, 16), table, 0.08, seed=2, ids=ids), terrain,
               random_grid((13, 17, 11), table, 0.3, seed=5, ids=ids)]
     traversal, reference = make_renderer("traversal"), make_renderer("open3d")
     total = agree = rgb_agree = 0
