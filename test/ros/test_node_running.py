@@ -53,24 +53,32 @@ def test_services_answer_while_stepping_under_a_100_hz_client(client):
         assert node.proc.poll() is None
 
 
-@pytest.mark.parametrize("reliability", [ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT])
-def test_a_million_voxel_cloud_arrives_intact_in_another_process(client, reliability, tmp_path):
-    scene = tmp_path / "full.yaml"
+@pytest.fixture(scope="module")
+def full_world_node(tmp_path_factory):
+    """A world of 1,048,576 stone voxels, its whole cloud published: one node for both
+    reliabilities (a subscriber changes nothing, and each test puts back the cell it pokes)."""
+    scene = tmp_path_factory.mktemp("full_world") / "full.yaml"
     scene.write_text("size: [128, 128, 64]\nvoxel_size: 0.05\nseed: 1\nfills:\n"
                      "  - box: {element: stone, min: [0, 0, 0], max: [1, 1, 1]}\n")
     with NodeProcess({"scene": str(scene), "step_rate_hz": 10.0, "points_rate_hz": 5.0, "points_mode": "all",
                       "markers_max_voxels": 0}) as node:
-        qos = QoSProfile(depth=5, reliability=reliability)
-        clouds = client.collect("/cellworld/points", PointCloud2, qos=qos, raw=True)
-        # the stone settles at once; clouds are only sent on change, so poke the world
-        for _ in range(4):
-            client.edit("/cellworld/remove", cells=[0, 0, 63])
-            client.edit("/cellworld/spawn", cells=[0, 0, 63], element="stone")
-            time.sleep(0.4)
-        raw = client.wait_for(clouds, timeout=30)
-        cloud = deserialize_message(raw, PointCloud2)
-        assert cloud.width >= 128 * 128 * 64 - 1
-        assert len(cloud.data) == cloud.width * cloud.point_step
-        assert node.proc.poll() is None
+        yield node
+
+
+@pytest.mark.parametrize("reliability", [ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT])
+def test_a_million_voxel_cloud_arrives_intact_in_another_process(full_world_node, client,
+                                                                 reliability):
+    qos = QoSProfile(depth=5, reliability=reliability)
+    clouds = client.collect("/cellworld/points", PointCloud2, qos=qos, raw=True)
+    # the stone settles at once; clouds are only sent on change, so poke the world
+    for _ in range(4):
+        client.edit("/cellworld/remove", cells=[0, 0, 63])
+        client.edit("/cellworld/spawn", cells=[0, 0, 63], element="stone")
+        time.sleep(0.4)
+    raw = client.wait_for(clouds, timeout=30)
+    cloud = deserialize_message(raw, PointCloud2)
+    assert cloud.width >= 128 * 128 * 64 - 1
+    assert len(cloud.data) == cloud.width * cloud.point_step
+    assert full_world_node.proc.poll() is None
 
 
