@@ -395,8 +395,8 @@ def remove(world: World, tables: AgentTables, stable: np.ndarray, name: str) -> 
     carried = agents.carried[a].copy()
     moved = np.zeros_like(carried)
     for element in np.flatnonzero(carried):
-        kernel.place_cells(world.grid, stable, TILE, row, carried, moved, cells, int(element),
-                           int(carried[element]))
+        kernel.transfer(world.grid, tables.agent_id, stable, TILE, row, carried, moved, cells,
+                        int(element), int(carried[element]))
     lost = carried  # what did not fit
     world.ledger.removed += lost
     kernel.forget_tiles(stable, TILE, world.shape, *lo, *hi)
@@ -443,11 +443,11 @@ def use_tool(world: World, tables: AgentTables, stable: np.ndarray, name: str, d
     count, reach = check_count(count), check_reach(reach)
     cells = target_cells(world, a, target, reach)
     carried = agents.carried[a]
-    chosen = -1
+    chosen = kernel.DIGGING
     if not dig:
         if element is None:
             chosen = kernel.most_carried(carried)
-            if chosen < 0:
+            if chosen == kernel.NOTHING_CARRIED:
                 msg = f"agent {name!r} carries nothing to place"
                 raise EditError(msg)
         else:
@@ -462,12 +462,8 @@ def use_tool(world: World, tables: AgentTables, stable: np.ndarray, name: str, d
                 raise EditError(msg)
     row, tool = agents.ints[a], agents.tool[a]
     tool[:] = 0
-    if dig:
-        moved = kernel.dig_cells(world.grid, tables.agent_id, stable, TILE, row, carried, tool,
-                                 cells, count)
-    else:
-        moved = kernel.place_cells(world.grid, stable, TILE, row, carried, tool, cells, chosen,
-                                   count)
+    moved = kernel.transfer(world.grid, tables.agent_id, stable, TILE, row, carried, tool,
+                            cells, chosen, count)
     row[kernel.TOOL] = kernel.TOOL_DIG if dig else kernel.TOOL_PLACE
     row[kernel.TOOL_CELLS] = moved
     per_element = {tables.names[e]: int(n) for e, n in enumerate(tool) if n}

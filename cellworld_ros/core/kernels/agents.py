@@ -305,60 +305,54 @@ def _ordered(cells, row, lowest_first: bool) -> np.ndarray:
     return np.argsort(keys)
 
 
+#: ``transfer``'s element for a dig (any matter into the inventory).
+DIGGING = -1
+
+
 @jit
-def dig_cells(grid, agent_id, stable, tile, row, carried_row, moved_row, cells,
-              count: int) -> int:
-    """Take up to ``count`` cells of matter (not agents) from ``cells`` into ``carried_row``,
-    in dig order, until the capacity is reached; ``moved_row`` counts them by element."""
-    room = row[CAPACITY] - carried_row.sum()
-    limit = min(count, room)
-    taken = 0
+def transfer(grid, agent_id, stable, tile, row, carried_row, moved_row, cells, element: int,
+             count: int) -> int:
+    """Dig (``element`` DIGGING) or place ``element``: move up to ``count`` cells between
+    ``cells`` and the inventory ``carried_row``, in the tool's order; ``moved_row`` counts them
+    by element. A dig takes matter (not agents) until the capacity is reached; a place fills
+    vacuum cells with what is carried."""
+    digging = element == DIGGING
+    limit = min(count, row[CAPACITY] - carried_row.sum()) if digging else min(
+        count, carried_row[element])
+    moved = 0
     if limit <= 0:
         return 0
     shape = grid.shape
-    for c in _ordered(cells, row, False):
+    for c in _ordered(cells, row, not digging):
         i, j, k = cells[c, 0], cells[c, 1], cells[c, 2]
         e = grid[i, j, k]
-        if e == 0 or e == agent_id:
-            continue
-        grid[i, j, k] = 0
-        carried_row[e] += 1
-        moved_row[e] += 1
+        if digging:
+            if e == 0 or e == agent_id:
+                continue
+            grid[i, j, k] = 0
+            carried_row[e] += 1
+            moved_row[e] += 1
+        else:
+            if e != 0:
+                continue
+            grid[i, j, k] = element
+            carried_row[element] -= 1
+            moved_row[element] += 1
         forget_tiles(stable, tile, shape, i, j, k, i, j, k)
-        taken += 1
-        if taken == limit:
+        moved += 1
+        if moved == limit:
             break
-    return taken
+    return moved
 
 
-@jit
-def place_cells(grid, stable, tile, row, carried_row, moved_row, cells, element: int,
-                count: int) -> int:
-    """Put up to ``count`` carried cells of ``element`` into the vacuum cells of ``cells``, in
-    place order."""
-    limit = min(count, carried_row[element])
-    put = 0
-    if limit <= 0:
-        return 0
-    shape = grid.shape
-    for c in _ordered(cells, row, True):
-        i, j, k = cells[c, 0], cells[c, 1], cells[c, 2]
-        if grid[i, j, k] != 0:
-            continue
-        grid[i, j, k] = element
-        carried_row[element] -= 1
-        moved_row[element] += 1
-        forget_tiles(stable, tile, shape, i, j, k, i, j, k)
-        put += 1
-        if put == limit:
-            break
-    return put
+#: ``most_carried`` of an empty inventory.
+NOTHING_CARRIED = -2
 
 
 @jit
 def most_carried(carried_row) -> int:
-    """The element carried most (the lowest id among equals), or -1 when nothing is carried."""
-    best, best_count = -1, 0
+    """The element carried most (the lowest id among equals), or NOTHING_CARRIED."""
+    best, best_count = NOTHING_CARRIED, 0
     for e in range(carried_row.size):
         if carried_row[e] > best_count:
             best, best_count = e, carried_row[e]
@@ -409,16 +403,12 @@ def _turn(grid, ints, carried, tool, a, free, solid, wall, agent_id, stable, til
         tool[a, :] = 0
         lo_hi = target_box(row, TARGET_FRONT, 1, grid.shape)
         cells = box_cells(lo_hi[0], lo_hi[1], lo_hi[2], lo_hi[3], lo_hi[4], lo_hi[5])
-        if action == DIG:
-            moved = dig_cells(grid, agent_id, stable, tile, row, carried[a], tool[a], cells, 1)
-            row[TOOL] = TOOL_DIG
-        else:
-            element = most_carried(carried[a])
-            moved = 0
-            if element >= 0:
-                moved = place_cells(grid, stable, tile, row, carried[a], tool[a], cells,
-                                    element, 1)
-            row[TOOL] = TOOL_PLACE
+        element = DIGGING if action == DIG else most_carried(carried[a])
+        moved = 0
+        if element != NOTHING_CARRIED:
+            moved = transfer(grid, agent_id, stable, tile, row, carried[a], tool[a], cells,
+                             element, 1)
+        row[TOOL] = TOOL_DIG if action == DIG else TOOL_PLACE
         row[TOOL_CELLS] = moved
     # 3. jump, 4. fall
     jumped = False
