@@ -5,33 +5,123 @@ directory are fixed before numba reads its configuration:
 
 - the OpenMP layer is named explicitly: numba's fallback (workqueue) aborts the process when two
   threads enter parallel code at once, and a layer that is named but cannot load fails loudly;
-- compiled kernels are cached (the cold JIT is what a user waits for at start-up);
+- compiled kernels are cached (the cold JIT is what a user waits for at start-up) in a folder
+  keyed on a hash of the package's Python sources (:func:`kernel_cache_dir`);
 - no fastmath: bit-identical worlds matter more than speed.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
+import sys
+import tempfile
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+_PACKAGE = Path(__file__).resolve().parents[1]
+#: Cache folders of other sources not used for this long are removed (see _prune).
+STALE_CACHE_S = 3 * 24 * 3600
+
+
+def source_hash(package: Path = _PACKAGE) -> str:
+    """A digest of every Python source of the package (names and contents).
+
+    numba's own cache index checks only each file's time stamp and size, so it misses a change
+    to a jitted function that a kernel of another file calls (the caller's cached machine code
+    still holds the old callee): a folder per digest never mixes two versions of the sources."""
+    digest = hashlib.blake2b(digest_size=8)
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def default_cache_base() -> Path:
+    """Where the hash-keyed folders live: beside the code in a checkout (ignored by git), the
+    user's cache folder for an install."""
+    checkout = _PACKAGE.parent
+    if (checkout / "package.xml").exists() and (checkout / "setup.py").exists():
+        return checkout / ".numba_cache"
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "cellworld_ros" / "numba"
+
+
+def _writable(folder: Path) -> str | None:
+    """None if numba can write cache files into ``folder`` (made if missing), else why not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
+def _prune(base: Path, keep: Path) -> None:
+    """Remove the folders of other source hashes under ``base`` unused for STALE_CACHE_S (a
+    folder's time is refreshed by each process that uses it). One in use is never that old."""
+    now = time.time()
+    try:
+        folders = [p for p in base.iterdir() if p.is_dir() and p != keep and len(p.name) == 16]
+    except OSError:
+        return
+    for folder in folders:
+        try:
+            if now - folder.stat().st_mtime > STALE_CACHE_S:
+                shutil.rmtree(folder, ignore_errors=True)
+        except OSError:
+            pass
+
+
+def kernel_cache_dir() -> Path | None:
+    """The folder numba caches compiled kernels in, set as NUMBA_CACHE_DIR before numba loads.
+
+    An explicit NUMBA_CACHE_DIR wins (used as it is, e.g. an empty folder to time a cold
+    start); else ``<base>/<source_hash()>`` (:func:`default_cache_base`), and folders of older
+    sources are pruned. A folder that cannot be written falls back to one in the temporary
+    folder, and then to no cache at all, with one warning on stderr (not a Python warning: a
+    cache is an optimisation, and under ``-W error`` a warning at import would stop the
+    program). None: kernels are not cached."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    key = source_hash()
+    wanted = Path(given) if given else default_cache_base() / key
+    why = _writable(wanted)
+    if why is None:
+        if not given:
+            try:
+                os.utime(wanted)  # in use: not pruned
+            except OSError:
+                pass
+            _prune(wanted.parent, wanted)
+        return wanted
+    fallback = Path(tempfile.gettempdir()) / f"cellworld_ros-numba-{os.getuid()}" / key
+    if _writable(fallback) is None:
+        print(f"cellworld_ros: kernel cache folder {wanted} is not writable ({why}); caching "
+              f"in {fallback} instead", file=sys.stderr)
+        return fallback
+    print(f"cellworld_ros: kernel cache folder {wanted} is not writable ({why}), nor is "
+          f"{fallback}: kernels are compiled afresh in every process", file=sys.stderr)
+    return None
+
+
 os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
-if "NUMBA_CACHE_DIR" not in os.environ:
-    # A checkout keeps its cache beside the code (ignored by git); an install uses the user cache.
-    _checkout = Path(__file__).resolve().parents[2]
-    _cache = _checkout / ".numba_cache" if (_checkout / "package.xml").exists() else (
-        Path.home() / ".cache" / "cellworld_ros" / "numba")
-    os.environ["NUMBA_CACHE_DIR"] = str(_cache)
+#: The folder kernels are cached in (None: not cached).
+CACHE_DIR = kernel_cache_dir()
+if CACHE_DIR is not None:
+    os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)
+_CACHE = CACHE_DIR is not None
 
 import numba  # noqa: E402
 
 #: Decorator preset for serial helpers and kernels.
-jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+jit = numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
 #: Decorator preset for the one parallel entry point of each kernel family.
-jit_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+jit_parallel = numba.njit(cache=_CACHE, nogil=True, parallel=True, error_model="numpy")
 #: Small helpers inlined into their callers.
-jit_inline = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+jit_inline = numba.njit(cache=_CACHE, nogil=True, inline="always", error_model="numpy")
 
 
 def set_threads(count: int) -> None:
