@@ -1,10 +1,16 @@
-"""The step kernel, loaded on a thread of its own while the node already serves its world.
+"""The kernels, loaded on a thread of its own while the node already serves its world.
 
-Compiling the kernel is most of a first start (a minute or two on two cores; later starts
-load it from numba's cache in about a second). The node publishes its world and answers
-services first and steps once the kernel is in: a user sees the world at once. A call that
-needs the kernel before then (``~/step_simulation``) waits for it: numba compiles a kernel
-once, whoever asks.
+Compiling the kernels is most of a first start (about 15 s for the step kernel and 5 s for the
+camera on two cores; later starts load them from numba's cache in about a second, and after
+``./dev setup`` the cache is warm). The node publishes its world and answers services first and
+steps once the step kernel is in: a user sees the world at once. A call that needs the kernel
+before then (``~/step_simulation``) waits for it: numba compiles a kernel once, whoever asks.
+After the step kernel the loader compiles what the node uses next (the parts of
+:mod:`..tools.precompile`: the cloud, the camera, ...), at a lower priority than stepping, so
+that the first camera frame does not wait for a compile either.
+
+A stop may come at any moment of a compile: the node then ends the process without waiting for
+this thread (node.main says why).
 """
 
 from __future__ import annotations
@@ -13,30 +19,42 @@ import threading
 import time
 from collections.abc import Callable
 
-from ..core import ElementTable, Simulation, World, threading_layer
+from ..core import ElementTable, World, threading_layer
+from ..tools.precompile import STEP, compile_parts, probe_grid
+from . import priority
 
 
 class KernelLoader:
     def __init__(self, world: World, table: ElementTable,
-                 done: Callable[[float, str, Exception | None], None]) -> None:
+                 done: Callable[[float, str, Exception | None], None],
+                 rest_done: Callable[[float, list[str]], None] | None = None) -> None:
         """``done(seconds, threading_layer, error)`` is called on the loader's thread when
-        the kernel is in (``error`` None), or could not be loaded; ``ready`` is set first."""
-        # a tiny world of the same cells: compiling is the cost
-        self._probe = World.fresh(world.grid[:4, :4, :4].copy(), table.size)
-        self._table, self._done = table, done
+        the step kernel is in (``error`` None), or could not be loaded; ``ready`` is set first.
+        ``rest_done(seconds, failures)`` when the other kernels are in as well (``failures``:
+        a line per part that failed, which the node compiles again when it needs it)."""
+        self._grid = probe_grid(world.grid)  # a corner: its type is what counts
+        self._table, self._done, self._rest_done = table, done, rest_done
         self.ready = threading.Event()
         self._thread = threading.Thread(target=self._load, name="cellworld_kernel", daemon=True)
 
     def start(self) -> None:
         self._thread.start()
 
+    def busy(self) -> bool:
+        """Whether the loader is still compiling."""
+        return self._thread.is_alive()
+
     def _load(self) -> None:
         start = time.perf_counter()
-        try:
-            Simulation(self._probe, self._table).step(1)
-        except Exception as exc:  # noqa: BLE001 - reported by the node as a stepping fault
-            self.ready.set()  # done trying: a step from now on raises, and is a fault again
-            self._done(time.perf_counter() - start, "", exc)
-            return
-        self.ready.set()
-        self._done(time.perf_counter() - start, threading_layer(), None)
+        failures = []
+        for name, seconds, error in compile_parts(self._grid, self._table):
+            if name == STEP:
+                self.ready.set()  # done trying: after a failure a step raises, a fault again
+                self._done(seconds, "" if error else threading_layer(), error)
+                # the rest may take the cores stepping does not use, no more
+                priority.lower()
+                start = time.perf_counter()
+            elif error is not None:
+                failures.append(f"{name}: {type(error).__name__}: {error}")
+        if self._rest_done is not None:
+            self._rest_done(time.perf_counter() - start, failures)

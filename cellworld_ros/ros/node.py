@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import time
 
 import rclpy
@@ -129,6 +130,7 @@ class CellworldNode(Node):
                             context=self.context, use_global_arguments=False,
                             enable_rosout=False, start_parameter_services=False)
         self._schedule = StepSchedule(self.config.step_rate_hz)
+        self._status_logged = -STATUS_PERIOD_S  # when the status line was last logged
         self._rate_timers: dict = {}
         self._restart_timers()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._timer("diagnostics", self._publish_diagnostics))
@@ -154,10 +156,11 @@ class CellworldNode(Node):
             f"seed {w.seed}; stepping at {self.config.step_rate_hz} Hz"
             f"{' (paused)' if self.paused else ''}; data from {config_dir()}")
         # Last: the world is out, and what the executor runs is compiled (the report of
-        # /diagnostics: counts and state hash), before the kernel's compile holds numba's
-        # lock for a minute or two on a first start. Only ~/step_simulation waits for it.
+        # /diagnostics: counts and state hash), before the kernels' compile holds numba's
+        # lock for some seconds on a first start. Only ~/step_simulation waits for it.
         self.served.report()
-        self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded)
+        self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded,
+                                    self._kernels_loaded)
         self._kernel.start()
 
     # -- plumbing ----------------------------------------------------------------------------
@@ -205,6 +208,16 @@ class CellworldNode(Node):
         if layer != "omp":
             self.get_logger().warning(f"numba threading layer is {layer!r}, expected 'omp': "
                                       f"two parallel kernels at once may abort the process")
+
+    def compiling(self) -> bool:
+        """Whether the kernel loader is still compiling."""
+        return self._kernel.busy()
+
+    def _kernels_loaded(self, seconds: float, failures: list[str]) -> None:
+        """On the loader's thread: the other kernels (cloud, camera, ...) are in too."""
+        self.get_logger().info(f"other kernels loaded in {seconds:.1f} s")
+        for failure in failures:  # compiled again where used, which reports a real fault
+            self.get_logger().warning(f"kernel not loaded ahead: {failure}")
 
     def _restart_timers(self) -> None:
         for name, timer in self._rate_timers.items():
@@ -344,6 +357,12 @@ class CellworldNode(Node):
             self.outputs.counts(), self.agents.diagnostics()))
 
     def _log_status(self) -> None:
+        # Ticks the executor could not run in time (its thread starved while a kernel compiled,
+        # or held up before the first spin) all come at once: one line stands for them.
+        now = time.monotonic()
+        if now - self._status_logged < STATUS_PERIOD_S / 2:
+            return
+        self._status_logged = now
         rate, ms = self.served.rates()
         counts = self.served.simulation.counts()
         self.get_logger().info(
@@ -529,6 +548,49 @@ def _usage() -> str:
     return USAGE + "\n".join(lines)
 
 
+#: Once the node is asked to stop (Ctrl-C, SIGTERM: rclpy's handler shuts the context down),
+#: the most its own orderly shutdown may take before the process ends anyway.
+STOP_DEADLINE_S = 1.0
+
+
+def _exit_now(code: int) -> None:
+    """End the process with ``code`` at once: output flushed, no interpreter teardown."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+class _StopDeadline:
+    """Ends the process STOP_DEADLINE_S after the context went down if main() has not ended
+    it by then. A stop may come in the middle of a kernel's first compile (seconds, in numba's
+    compiler lock): a view job or a callback that needs numba then waits for it, and so would
+    the orderly shutdown that waits for them. Numba cannot abort a compile, so the process ends
+    without it (``os._exit``); compiled kernels are written to the cache whole or not at all
+    (numba writes a temporary file and renames it), so nothing half-done is left behind."""
+
+    def __init__(self, context) -> None:
+        self.code = 0  # main()'s exit code so far
+        self._context = context
+        threading.Thread(target=self._watch, name="cellworld_stop", daemon=True).start()
+
+    def _watch(self) -> None:
+        # the context goes down in rclpy's own signal thread, without Python: polling sees it
+        # whatever the main thread is waiting for
+        while self._up():
+            time.sleep(0.05)
+        time.sleep(STOP_DEADLINE_S)
+        _exit_now(self.code)
+
+    def _up(self) -> bool:
+        try:
+            return self._context.ok()
+        except Exception:  # noqa: BLE001 - a context torn down under us is down
+            return False
+
+
 def _second_interrupt_stops_at_once(*_) -> None:
     """The first Ctrl-C: rclpy shuts down. A second one (a shutdown that hangs) raises
     KeyboardInterrupt, as Python's default does."""
@@ -599,6 +661,7 @@ def main(args=None) -> int:
         print(f"cellworld_node: cannot start: {first}", file=sys.stderr)
         return 2
     node, code = None, 0
+    deadline = _StopDeadline(rclpy.get_default_context())
     started = time.perf_counter()
     try:
         node = CellworldNode()
@@ -606,7 +669,7 @@ def main(args=None) -> int:
         _spin(node)
     except (ConfigError, DataNotFoundError) as exc:
         print(f"cellworld_node: bad configuration: {exc}", file=sys.stderr)
-        code = 2
+        code = deadline.code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
@@ -614,6 +677,11 @@ def main(args=None) -> int:
         if rclpy.ok():
             raise
     finally:
+        if node is not None and node.compiling():
+            # The loader's compile would hold up the orderly shutdown (a view job waits for
+            # numba's compiler lock) and, still running at interpreter teardown, it crashed the
+            # process once (SIGSEGV). It has nothing to finish for anyone: end here.
+            _exit_now(code)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from cellworld_ros.core import Simulation
 from cellworld_ros.ros import kernel_loader, node
 
 RELEASE = sys.argv.pop(1)
@@ -29,7 +30,7 @@ def failing_step(self, steps=1):
 
 
 if RELEASE == "fail":
-    kernel_loader.Simulation.step = failing_step
+    Simulation.step = failing_step
 else:
     kernel_loader.KernelLoader._load = slow_load
 

@@ -38,6 +38,9 @@ def test_the_world_is_served_before_the_kernel_is_in_and_steps_after(client, tmp
         assert first["step"] == later["step"] == "0"  # no step without the kernel
         assert "step kernel loaded" not in node.output()
         release.touch()
+        deadline = time.time() + 300  # the compile itself, cold after any edit of the sources
+        while "step kernel loaded" not in node.output() and time.time() < deadline:
+            time.sleep(0.05)
         deadline = time.time() + 20
         while time.time() < deadline:
             stepped = _values(client.wait_for(diagnostics, count=len(diagnostics) + 1)[-1])
