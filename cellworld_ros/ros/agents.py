@@ -29,6 +29,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, String
 
 from ..core import CellworldError, EditError, Simulation
+from ..core.agents import (DEFAULT_CAPACITY, DEFAULT_SIZE, MAX_SPEED_FIXED, MAX_TURN_FIXED,
+                           TARGETS)
+from ..core.kernels.agents import ONE as FIXED  # 1/65536 cell, 1/65536 turn
 from . import messages, requests
 from .cameras.poses import OneWarning
 
@@ -50,15 +53,6 @@ SCHEMAS = {
     "cmd_vel": {"forward": (_T.PARAMETER_INTEGER,), "lateral": (_T.PARAMETER_INTEGER,),
                 "turn": (_T.PARAMETER_INTEGER,), "jump": (_T.PARAMETER_BOOL,)},
 }
-TARGETS = ("front", "below", "above")
-DEFAULT_SIZE = (1, 1, 2)
-DEFAULT_CAPACITY = 1000
-#: Fixed point of the core's command: 1/65536 cell per step, 1/65536 turn per step.
-FIXED = 65536
-#: The largest command the node passes on: just below 2 cells per step (the core moves at most
-#: one cell a step anyway) and just below half a turn per step, the core's bounds.
-MAX_SPEED = 2 * FIXED - 1
-MAX_TURN = FIXED // 2 - 1
 ODOM_PERIOD_S = 1.0
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -103,8 +97,9 @@ def base_position(state, origin, voxel_size: float) -> tuple[float, float, float
 
 
 def command_from_twist(msg: Twist, voxel_size: float, step_period_s: float) -> Command:
-    """A Twist (m/s, rad/s; ``linear.z > 0`` a jump) as the core's command, clamped to
-    MAX_SPEED and MAX_TURN; ValueError names a number that is NaN or infinite."""
+    """A Twist (m/s, rad/s; ``linear.z > 0`` a jump) as the core's command, clamped to the
+    core's bounds (just below 2 cells and half a turn per step); ValueError names a number that
+    is NaN or infinite."""
     numbers = {"linear.x": msg.linear.x, "linear.y": msg.linear.y, "linear.z": msg.linear.z,
                "angular.z": msg.angular.z}
     bad = {k: v for k, v in numbers.items() if not math.isfinite(v)}
@@ -115,22 +110,20 @@ def command_from_twist(msg: Twist, voxel_size: float, step_period_s: float) -> C
 
     def fixed(value: float, scale: float, limit: int) -> int:
         return max(-limit, min(limit, round(value * scale)))
-    return (fixed(msg.linear.x, cells, MAX_SPEED), fixed(msg.linear.y, cells, MAX_SPEED),
-            fixed(msg.angular.z, step_period_s / math.tau * FIXED, MAX_TURN),
+    return (fixed(msg.linear.x, cells, MAX_SPEED_FIXED),
+            fixed(msg.linear.y, cells, MAX_SPEED_FIXED),
+            fixed(msg.angular.z, step_period_s / math.tau * FIXED, MAX_TURN_FIXED),
             msg.linear.z > 0.0)
 
 
 def command_of(state) -> Command:
     """The command in force of an AgentState, in fixed point."""
-    forward, lateral, turn, jump = state.command
-    return (round(forward * FIXED), round(lateral * FIXED), round(turn / math.tau * FIXED),
-            bool(jump))
+    forward, lateral, turn, jump = state.command_fixed
+    return int(forward), int(lateral), int(turn), bool(jump)
 
 
 def set_command(simulation: Simulation, name: str, command: Command) -> None:
-    forward, lateral, turn, jump = command
-    simulation.command(name, forward=forward / FIXED, lateral=lateral / FIXED,
-                       turn=turn * math.tau / FIXED, jump=jump)
+    simulation.command_fixed(name, *command)
 
 
 def command_parameters(command: Command) -> list[Parameter]:

@@ -5,9 +5,9 @@ robot: a channel per published topic under its ROS name, carrying the node's own
 (``ros2msg`` schema, ``cdr`` encoding); the node's services under their full names; its
 parameters as ``/cellworld.<name>``; client publishing only on the topics the node listens to
 for it (``/clicked_point`` and the cameras' ``set_pose``). Besides: the world as a
-``foxglove.VoxelGrid`` (``/cellworld/voxel_grid``), the camera frames as
-``foxglove.FrameTransforms`` (``/cellworld/camera_frames``), and server time (simulation time,
-at most 30 Hz).
+``foxglove.VoxelGrid`` (``/cellworld/voxel_grid``), the camera frames and the agents'
+``<n>/base_link`` (from their odometry) as ``foxglove.FrameTransforms``
+(``/cellworld/camera_frames``), and server time (simulation time, at most 30 Hz).
 
 Costs: a channel does nothing while no client subscribes (``has_sinks``); each client has a
 backlog of :data:`BACKLOG` messages, and a slow client loses the oldest, never the node's pace
@@ -36,6 +36,7 @@ from foxglove.messages import (FrameTransform, FrameTransforms, PackedElementFie
                                Vector3, VoxelGrid)
 from foxglove.websocket import Capability, ServerListener
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
@@ -77,6 +78,8 @@ PARAMETER_SERVICES = ("describe_parameters", "get_parameter_types", "get_paramet
                       "list_parameters", "set_parameters", "set_parameters_atomically",
                       "get_type_description")
 CAMERA_POSE = re.compile(r"/camera/(?P<name>[^/]+)/pose$")
+#: An agent's odometry: its frame <n>/base_link goes on the FrameTransforms channel too.
+AGENT_ODOM = re.compile(r"/agents/(?P<name>[^/]+)/odom$")
 
 
 def _accepts_client_messages(topic: str) -> bool:
@@ -181,7 +184,7 @@ class LiveView:
         self._time_pending: int | None = None
         self._time_last: int | None = None
         self._time_sent_at = 0.0
-        self._camera_frames: dict[str, FrameTransform] = {}
+        self._frames: dict[str, FrameTransform] = {}  # by child frame: cameras', agents'
         self.voxels = VoxelGridChannel(node.resolve_topic_name(VOXEL_TOPIC), context=self.context)
         self.frames = FrameTransformsChannel(node.resolve_topic_name(FRAMES_TOPIC),
                                              context=self.context)
@@ -289,7 +292,10 @@ class LiveView:
             self._restart_resends(mirror.channel.id())
         camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
         if camera:
-            self._camera_moved(camera["name"], message)
+            self._frame_moved(f"{camera['name']}_optical_frame", message.header,
+                              message.pose)
+        elif msg_type is Odometry and AGENT_ODOM.search(topic):
+            self._frame_moved(message.child_frame_id, message.header, message.pose.pose)
         if topic == self._points_topic:
             self._publish_voxels()
             self._restart_resends(self.voxels.id())
@@ -393,22 +399,24 @@ class LiveView:
     def _send_voxels_to(self, client_id: int | None) -> None:
         self._background(lambda: self._publish_voxels(sink_id=client_id))
 
-    def _camera_moved(self, name: str, pose: PoseStamped) -> None:
-        p, q = pose.pose.position, pose.pose.orientation
-        stamp = pose.header.stamp
-        self._camera_frames[name] = FrameTransform(
+    def _frame_moved(self, child: str, header, pose) -> None:
+        """A camera's optical frame or an agent's base_link moved to ``pose`` (a
+        geometry_msgs Pose in ``header.frame_id``)."""
+        p, q = pose.position, pose.orientation
+        stamp = header.stamp
+        self._frames[child] = FrameTransform(
             timestamp=Timestamp(sec=stamp.sec, nsec=stamp.nanosec),
-            parent_frame_id=pose.header.frame_id, child_frame_id=f"{name}_optical_frame",
+            parent_frame_id=header.frame_id, child_frame_id=child,
             translation=Vector3(x=p.x, y=p.y, z=p.z),
             rotation=Quaternion(x=q.x, y=q.y, z=q.z, w=q.w))
         if self.frames.has_sinks():
-            self.frames.log(FrameTransforms(transforms=[self._camera_frames[name]]),
-                            log_time=stamp_ns(pose))
+            self.frames.log(FrameTransforms(transforms=[self._frames[child]]),
+                            log_time=stamp.sec * 1_000_000_000 + stamp.nanosec)
         self._restart_resends(self.frames.id())
 
     def _send_frames_to(self, client_id: int | None) -> None:
-        if self._camera_frames:
-            self.frames.log(FrameTransforms(transforms=list(self._camera_frames.values())),
+        if self._frames:
+            self.frames.log(FrameTransforms(transforms=list(self._frames.values())),
                             sink_id=client_id)
 
     # -- services ----------------------------------------------------------------------------
