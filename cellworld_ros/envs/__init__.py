@@ -7,7 +7,9 @@
 
 Importing this module registers ``cellworld/<Task>-v0`` for every task of
 :data:`~.tasks.TASKS`; ``gymnasium.make("cellworld_ros.envs:cellworld/Dig-v0")`` imports it by
-itself. :func:`parallel_env` gives the PettingZoo parallel environment of a task.
+itself. :func:`parallel_env` gives the PettingZoo parallel environment of a task;
+``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` the native
+vector environment of :mod:`.vector` (N worlds stepped in one call).
 """
 
 from __future__ import annotations
@@ -37,4 +39,6 @@ def parallel_env(task: str, agents: int = 2, **kwargs: Any):
 
 for _task, _cls in TASKS.items():
     if env_id(_task) not in registry:  # a reload registers nothing twice
-        register(id=env_id(_task), entry_point=f"{__name__}.tasks:{_cls.__name__}")
+        # vector_entry_point: gymnasium.make_vec(..., vectorization_mode="vector_entry_point")
+        register(id=env_id(_task), entry_point=f"{__name__}.tasks:{_cls.__name__}",
+                 vector_entry_point=f"{__name__}.vector:{_task}VectorEnv")

@@ -71,7 +71,8 @@ class CellworldEnv(gymnasium.Env):
 
     ``observations``: a sequence of names from :data:`OBSERVATIONS`; ``render_mode``: None or
     ``"rgb_array"``; ``agents``: bodies in the world (1 for Gymnasium, 2 to 8 through
-    :func:`cellworld_ros.envs.parallel_env`). The Gymnasium API (``reset``, ``step``) drives
+    :func:`cellworld_ros.envs.parallel_env`); ``time_limit``: steps before ``truncated``
+    (default: the task's). The Gymnasium API (``reset``, ``step``) drives
     the first agent; :mod:`.parallel` drives all of them with :meth:`advance`.
     """
 
@@ -85,7 +86,8 @@ class CellworldEnv(gymnasium.Env):
     def __init__(self, observations: Sequence[str] = DEFAULT_OBSERVATIONS,
                  render_mode: str | None = None, agents: int = 1,
                  camera_size: tuple[int, int] = CAMERA_SIZE, voxels_k: int = VOXELS_K,
-                 render_size: tuple[int, int] = RENDER_SIZE) -> None:
+                 render_size: tuple[int, int] = RENDER_SIZE, time_limit: int | None = None
+                 ) -> None:
         if isinstance(observations, str):
             observations = (observations,)
         observations = tuple(observations)
@@ -103,6 +105,11 @@ class CellworldEnv(gymnasium.Env):
         if not (isinstance(voxels_k, int) and voxels_k >= 1 and voxels_k % 2 == 1):
             msg = f"voxels_k must be an odd whole number >= 1, got {voxels_k!r}"
             raise ValueError(msg)
+        if time_limit is not None:
+            if isinstance(time_limit, bool) or not isinstance(time_limit, int) or time_limit < 1:
+                msg = f"time_limit must be a whole number of steps >= 1, got {time_limit!r}"
+                raise ValueError(msg)
+            self.time_limit = time_limit  # this env's own, over the task's default
         self.observations = observations
         self.render_mode = render_mode
         self.n_agents = agents
@@ -180,16 +187,25 @@ class CellworldEnv(gymnasium.Env):
     def advance(self, actions: Sequence) -> tuple[np.ndarray, bool, bool]:
         """One step with one action per agent (in ``self.names`` order): the rewards, whether
         the task succeeded (terminated) and whether the time limit ended it (truncated)."""
+        self._act(actions)
+        # a small world steps far faster on one thread than it wakes a second (30 against
+        # 0.7 ms a step at 32 x 32 x 16 on a busy 2-core host)
+        with threads_for(self.sim.world.grid.size):
+            self.sim.step()
+        return self._stepped()
+
+    def _act(self, actions: Sequence) -> None:
+        """The first half of :meth:`advance`: the agents' actions for the next step."""
         self._need_reset()
         codes = np.array([self._action_code(a) for a in actions], dtype=np.int64)
         if codes.shape != (self.n_agents,):
             msg = f"{self.task}: need {self.n_agents} actions, one per agent, got {len(codes)}"
             raise ValueError(msg)
         self.sim.act_all(codes)
-        # a small world steps far faster on one thread than it wakes a second (30 against
-        # 0.7 ms a step at 32 x 32 x 16 on a busy 2-core host)
-        with threads_for(self.sim.world.grid.size):
-            self.sim.step()
+
+    def _stepped(self) -> tuple[np.ndarray, bool, bool]:
+        """The second half of :meth:`advance`, once the world stepped (here or in a batch,
+        :mod:`.vector`): the rewards, terminated and truncated."""
         self._steps += 1
         scores = self._scores()
         rewards = scores - self._score
