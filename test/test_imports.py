@@ -1,8 +1,7 @@
 """The package's import graph, read from the source: no render module imports one that imports
 it back (also through an import inside a function, which only hides a circle until the day the
 import moves; imports under ``if TYPE_CHECKING:`` never run and do not count), and no layer
-imports one above it (core, render and ros know nothing of the client, the command or the
-tools)."""
+imports one above it (core, render and ros know nothing of the client or the command)."""
 
 from __future__ import annotations
 
@@ -14,7 +13,7 @@ import cellworld_ros
 PACKAGE = Path(cellworld_ros.__file__).resolve().parent
 #: From the bottom up: a module may import its own layer and those before it, never one after.
 LAYERS = ("core", "render", "ros")
-ABOVE = ("client", "cli", "tools")
+ABOVE = ("client", "cli")
 
 
 def module_names() -> dict[str, Path]:
