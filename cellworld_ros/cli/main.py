@@ -14,11 +14,12 @@ import argparse
 import os
 import sys
 
-from . import bag, control, edit, export, param, picture, play, record, replay, status, worlds
+from . import (agent, bag, control, edit, export, param, picture, play, record, replay, status,
+               worlds)
 from .errors import CliError
 
 #: The subcommand modules, in the order ``--help`` lists them.
-MODULES = (status, edit, control, worlds, param, picture, record, bag, play, replay, export)
+MODULES = (status, edit, control, worlds, param, picture, agent, record, bag, play, replay, export)
 
 
 def build_parser() -> argparse.ArgumentParser:
