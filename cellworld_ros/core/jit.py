@@ -7,7 +7,15 @@ directory are fixed before numba reads its configuration:
   threads enter parallel code at once, and a layer that is named but cannot load fails loudly;
 - compiled kernels are cached (the cold JIT is what a user waits for at start-up) in a folder
   keyed on a hash of the package's Python sources (:func:`kernel_cache_dir`);
-- no fastmath: bit-identical worlds matter more than speed.
+- no fastmath: bit-identical worlds matter more than speed;
+- helpers are inlined by LLVM (``forceinline``: the ``alwaysinline`` attribute), not by numba
+  (``inline="always"``, which copies a callee's IR into every caller and types it again there,
+  and into the parallel loop's body twice): the step kernel's cold compile took 105 s and the
+  camera's 51 s that way on two cores. As separate functions LLVM must also see no reference
+  counts (``_nrt=False``): with numba's increments and decrements of every array argument (the
+  kernel tables hold eleven) around each call, a storm step took twice the time. Plain separate
+  functions compile fast but LLVM keeps the larger ones as calls: four times the time.
+  docs/performance.md ("Start-up") has the figures.
 """
 
 from __future__ import annotations
@@ -120,8 +128,10 @@ import numba  # noqa: E402
 jit = numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
 #: Decorator preset for the one parallel entry point of each kernel family.
 jit_parallel = numba.njit(cache=_CACHE, nogil=True, parallel=True, error_model="numpy")
-#: Small helpers inlined into their callers.
-jit_inline = numba.njit(cache=_CACHE, nogil=True, inline="always", error_model="numpy")
+#: Small helpers inlined into their callers, by LLVM (see the module's doc). They take no
+#: reference counts (``_nrt=False``), so they must not allocate: no arrays, lists or strings.
+jit_inline = numba.njit(cache=_CACHE, nogil=True, forceinline=True, _nrt=False,
+                        error_model="numpy")
 
 
 def set_threads(count: int) -> None:

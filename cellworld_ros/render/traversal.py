@@ -274,6 +274,15 @@ TILE_MARGIN = 1e-3
 
 
 @jit_inline
+def _ahead(p, c, e, t, a, shift):
+    """Along axis a, the block just ahead of the leading corner of the frustum p + t (c +- e)
+    (a tuple, not a list: a helper allocates nothing, see core/jit.py)."""
+    side = c[a] + e[a] if c[a] >= 0.0 else c[a] - e[a]
+    q = p[a] + t * side + (2 * TILE_MARGIN if c[a] >= 0.0 else -2 * TILE_MARGIN)
+    return int(math.floor(q)) >> shift
+
+
+@jit_inline
 def _tile_start(coarse, shift, box, p, c, e):
     """A ray parameter up to which the frustum p + t (c +- e) (a box of directions: every ray
     of a tile lies in it) crosses only air: the frustum's cross-section, a box, marched through
@@ -307,11 +316,8 @@ def _tile_start(coarse, shift, box, p, c, e):
     t, safe = ta, 0.0
     for _ in range(64):
         # the block just ahead of the section's leading corner
-        ref = [0, 0, 0]
-        for a in range(3):
-            side = c[a] + e[a] if c[a] >= 0.0 else c[a] - e[a]
-            q = p[a] + t * side + (2 * TILE_MARGIN if c[a] >= 0.0 else -2 * TILE_MARGIN)
-            ref[a] = int(math.floor(q)) >> shift
+        ref = (_ahead(p, c, e, t, 0, shift), _ahead(p, c, e, t, 1, shift),
+               _ahead(p, c, e, t, 2, shift))
         if not (0 <= ref[0] < nx and 0 <= ref[1] < ny and 0 <= ref[2] < nz):
             return safe
         reach = coarse[ref[0], ref[1], ref[2]]

@@ -644,8 +644,8 @@ def _step_block_column(flat, leftover, touched, tx, ty, bx, by, bz0, bz1, offset
         z0 = 2 * bz - oz
         in_run = min(4, bz1 - bz)  # the run may end inside these four
         blocks = (1 << in_run) - 1
-        # two calls that differ in a constant: each inlined copy is compiled for its case, and
-        # the common one has no test of z per word
+        # two calls that differ in a constant: numba compiles a version of _step_four for each
+        # (it specialises on a literal argument), and the common one has no test of z per word
         if z0 >= 0 and z0 + 8 <= nz:
             falls, slow = _step_four(flat, starts, z0, nz, blocks, tables, False)
         else:
