@@ -26,9 +26,11 @@ TIMEOUT_S = 0.4  # agent_cmd_timeout_s where a test needs the timeout (5 s other
 
 
 @pytest.fixture(scope="module")
-def node():
+def node(tmp_path_factory):
     # a paused 16 x 16 x 12 box with one agent from the parameters and a camera on it
+    worlds = tmp_path_factory.mktemp("worlds")
     with NodeProcess({"scene": "empty_box", "world_size": [16, 16, 12], "start_paused": True,
+                      "worlds_dir": str(worlds),
                       "agent_cmd_timeout_s": 5.0, "agents": ["walker"],
                       "agents.walker.position": [0.25, 0.25, 0.0],
                       "cameras": ["eye"], "cameras.eye.mount": "walker",
@@ -291,3 +293,13 @@ def test_remove_reset_and_the_agents_topics(node, client):
                {"/cellworld/agents/rover/dig", "/cellworld/agents/digger/odom"})
     values = diagnostics(client)
     assert values["agents"] == "walker" and values["ledger_balanced"] == "True"
+    # a snapshot holds its agents: loading it brings back exactly those, topics and all
+    assert client.edit("/cellworld/save_world", name="with_walker").successful
+    assert client.edit("/cellworld/spawn_agent", name="later",
+                       position=[0.55, 1.25, 0.0]).successful
+    assert client.edit("/cellworld/remove_agent", name="walker").successful
+    wait_graph(client, {"/cellworld/agents/later/odom"}, {"/cellworld/agents/walker/odom"})
+    r = client.edit("/cellworld/load_world", name="with_walker")
+    assert r.successful, r.reason
+    wait_graph(client, {"/cellworld/agents/walker/odom"}, {"/cellworld/agents/later/odom"})
+    assert latest_state(client, "walker")["cells"][0] == [2, 2, 0]

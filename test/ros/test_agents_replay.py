@@ -21,10 +21,25 @@ from cli_helpers import STORE, Recording, cellworld, rosbags_messages, start_nod
 EDITS = "/cellworld/edits"
 
 
+#: An empty box with an agent of its own (the scene's agents come before the parameters').
+SCENE = """description: an empty box with an agent standing in a corner (test)
+size: [24, 24, 16]
+voxel_size: 0.1
+origin: [0.0, 0.0, 0.0]
+seed: 0
+fills: []
+agents:
+  - {name: rock, cell: [20, 20, 0], yaw: 1.5707963}
+"""
+
+
 @pytest.fixture(scope="module")
 def node(tmp_path_factory):
     worlds = tmp_path_factory.mktemp("worlds")
-    with start_node(worlds, world_size=[24, 24, 16], start_paused=False, agents=["scout"],
+    scene = worlds / "box_with_rock.yaml"
+    scene.write_text(SCENE)
+    with start_node(worlds, scene=str(scene), world_size=[24, 24, 16], start_paused=False,
+                    agents=["scout"],
                     **{"agents.scout.position": [0.25, 0.25, 0.0]}) as process:
         yield process
 
@@ -59,6 +74,7 @@ def recorded(node, tmp_path_factory):
         clock = client.collect("/clock", Clock, qos=10)
         client.wait_for(clock, where=lambda m: m.clock.sec >= 1, timeout=300)
         deadline = time.time() + 60
+        publisher_of(client, "rock")  # the scene's agent is served too
         scout = publisher_of(client, "scout")
         recording = Recording(bag, "--quiet")
         r = client.edit("/cellworld/spawn_agent", name="digger", position=[1.05, 1.05, 0.0])
