@@ -96,3 +96,8 @@ def test_colcon_build_installs_a_runnable_executable(tmp_path, client):
         info = client.wait_for(client.collect("/cellworld/world_info", String), timeout=30)
         assert "sand_stream" in info.data
         assert "install/cellworld_ros/share/cellworld_ros" in node.output()
+        # its cache was empty: the kernels are compiling now, and a stop must not wait for them
+        assert "other kernels loaded" not in node.output()
+        start = time.perf_counter()
+        code = node.stop(signal.SIGTERM)
+        assert code == 0 and time.perf_counter() - start < 3.0, node.output()
