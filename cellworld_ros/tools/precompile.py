@@ -55,7 +55,7 @@ def _voxel_grid(grid: np.ndarray, table: ElementTable) -> None:
 
 def _camera(grid: np.ndarray, table: ElementTable) -> None:
     from ..render.camera import Camera, Intrinsics, Pose
-    from ..render.renderers import VoxelScene
+    from ..render.scene import VoxelScene
     from ..render.traversal import TraversalRenderer
     scene = VoxelScene(grid, (0.0, 0.0, 0.0), 0.1, table.colors, 0)
     high = np.array(grid.shape) * 0.1
