@@ -163,26 +163,54 @@ def settled_rows(size, table) -> list[dict]:
     return rows
 
 
-def startup_rows() -> list[dict]:
-    """Start-up to the first step of the island (core library), cold and warm JIT cache."""
-    code = ("import time; t0 = time.perf_counter(); "
-            "from cellworld_ros.core import *; "
-            f"t = load_element_table({str(config_dir() / 'elements.yaml')!r}); "
-            f"s = Simulation(build_world(load_scene({str(config_dir() / 'scenes' / 'island.yaml')!r}), t), t); "
-            "s.step(1); print(time.perf_counter() - t0)")
+#: A process that steps the island once, then renders the node's default camera (640 x 480,
+#: framing the world) once, and prints the seconds from its start to each.
+_LIBRARY_START = """
+import sys, time
+t0 = time.perf_counter()
+import numpy as np
+from cellworld_ros.core import Simulation, build_world, load_element_table, load_scene
+from cellworld_ros.render.camera import Camera, Intrinsics, Pose, framing
+from cellworld_ros.render.scene import VoxelScene
+from cellworld_ros.render.traversal import TraversalRenderer
+table = load_element_table(sys.argv[1])
+sim = Simulation(build_world(load_scene(sys.argv[2]), table), table)
+sim.step(1)
+t_step = time.perf_counter() - t0
+w = sim.world
+k = Intrinsics(640, 480, 60.0)
+low = np.asarray(w.origin, np.float64)
+position, target = framing(low, low + np.array(w.shape) * w.voxel_size, k)
+TraversalRenderer().render(VoxelScene(w.grid, w.origin, w.voxel_size, table.colors, 0),
+                           Camera(k, Pose.looking_at(position, target)))
+print(t_step, time.perf_counter() - t0)
+"""
+
+
+def startup_rows(quick: bool) -> list[dict]:
+    """Start-up of the core library and the default renderer: process start to the first step
+    of the island and to the first 640 x 480 camera frame, with an empty JIT cache (cold) and
+    then with the cache it filled (warm); then the same for the node (_node_startup_rows)."""
+    args = [str(config_dir() / "elements.yaml"), str(config_dir() / "scenes" / "island.yaml")]
     rows = []
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for scene in ("cold", "warm"):
-            progress(f"core start-up to the first step, {scene} JIT cache")
+            progress(f"core start-up to the first step and camera frame, {scene} JIT cache")
             start = time.perf_counter()
-            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                                 text=True, check=True)
+            out = subprocess.run([sys.executable, "-c", _LIBRARY_START, *args], env=env,
+                                 capture_output=True, text=True, check=True)
             wall = time.perf_counter() - start
-            rows.append(record("startup", 128, scene, 2, ms=round(1e3 * wall),
-                               in_process_ms=round(1e3 * float(out.stdout.split()[-1])),
-                               what="core library: process start to the first island step"))
-    return rows
+            to_step, to_frame = (float(v) for v in out.stdout.split()[-2:])
+            before_python = wall - to_frame  # the interpreter's start (the process ends at once)
+            rows.append(record("startup", 128, scene, 2, ms=round(1e3 * (before_python + to_step)),
+                               in_process_ms=round(1e3 * to_step),
+                               first_frame_ms=round(1e3 * wall),
+                               load_average=round(os.getloadavg()[0], 1),
+                               what="core library: process start to the first island step "
+                                    "(ms; in_process_ms: from the first line of Python) and "
+                                    "to the first 640x480 camera frame (first_frame_ms)"))
+    return rows + _node_startup_rows(quick)
 
 
 # -- load and soak --------------------------------------------------------------------------
@@ -340,14 +368,16 @@ def resident_kb(pid: int) -> dict[str, int]:
 WARM_STARTS = 5
 
 
-def _node_start(env: dict) -> tuple[int, int]:
-    """One node start: milliseconds to the first ~/points a fresh subscriber receives, and to
-    the step kernel loaded."""
-    from sensor_msgs.msg import PointCloud2
+def _node_start(env: dict) -> tuple[int, int, int]:
+    """One node start: milliseconds to the first ~/points a fresh subscriber receives, to the
+    step kernel loaded, and to the first image of the default camera (subscribed from the
+    start, as a user with Foxglove open would be)."""
+    from sensor_msgs.msg import Image, PointCloud2
 
     from ..client import Client, NodeProcess
     with Client("cellworld_bench_startup") as client:
         clouds = client.collect("/cellworld/points", PointCloud2)
+        images = client.collect("/cellworld/camera/main/image_raw", Image)
         start = time.perf_counter()
         with NodeProcess({"scene": "island"}, env=env, ready_timeout=300,
                          wait_for_kernel=False) as node:
@@ -356,7 +386,37 @@ def _node_start(env: dict) -> tuple[int, int]:
             deadline = time.time() + 300
             while "step kernel loaded" not in node.output() and time.time() < deadline:
                 time.sleep(0.05)
-            return round(1e3 * first_points), round(1e3 * (time.perf_counter() - start))
+            stepping = time.perf_counter() - start
+            client.wait_for(images, timeout=300)
+            first_frame = time.perf_counter() - start
+            return round(1e3 * first_points), round(1e3 * stepping), round(1e3 * first_frame)
+
+
+def _node_startup_rows(quick: bool) -> list[dict]:
+    """The node's start, cold and warm: to the first ~/points, stepping and the first camera
+    image."""
+    rows = []
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # start to first ~/points, cold and warm: a fresh subscriber each time, as a user starts
+    # one. Warm: the median of WARM_STARTS, and the worst (DDS discovery now and then adds
+    # seconds to one start: the subscriber waits for a periodic announcement).
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for scene, starts in (("cold", 1), ("warm", 1 if quick else WARM_STARTS)):
+            progress(f"node start to first ~/points, {scene} JIT cache")
+            times = [_node_start(env) for _ in range(starts)]
+            first_points = [points for points, _, _ in times]
+            extra = {"worst_ms": max(first_points), "runs": starts} if starts > 1 else {}
+            rows.append(record("startup", 128, scene, 2, ms=statistics.median(first_points),
+                               stepping_ms=statistics.median(s for _, s, _ in times),
+                               first_frame_ms=statistics.median(f for _, _, f in times),
+                               **extra, load_average=round(os.getloadavg()[0], 1),
+                               what="node: process start to the first ~/points (stepping_ms: "
+                                    "to the step kernel loaded, stepping; first_frame_ms: to "
+                                    "the first 640x480 image of camera main)"
+                                    + (f"; median of {starts} starts" if starts > 1 else "")))
+    return rows
 
 
 def node_rows(quick: bool) -> list[dict]:
@@ -369,22 +429,6 @@ def node_rows(quick: bool) -> list[dict]:
     rows = []
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-
-    # start to first ~/points, cold and warm: a fresh subscriber each time, as a user starts
-    # one. Warm: the median of WARM_STARTS, and the worst (DDS discovery now and then adds
-    # seconds to one start: the subscriber waits for a periodic announcement).
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for scene, starts in (("cold", 1), ("warm", 1 if quick else WARM_STARTS)):
-            progress(f"node start to first ~/points, {scene} JIT cache")
-            times = [_node_start(env) for _ in range(starts)]
-            first_points = [points for points, _ in times]
-            extra = {"worst_ms": max(first_points), "runs": starts} if starts > 1 else {}
-            rows.append(record("startup", 128, scene, 2, ms=statistics.median(first_points),
-                               stepping_ms=statistics.median(s for _, s in times), **extra,
-                               what="node: process start to the first ~/points (stepping_ms: "
-                                    "to the step kernel loaded, stepping)"
-                                    + (f"; median of {starts} starts" if starts > 1 else "")))
 
     with Client("cellworld_bench") as client:
         def diag_rate(diag, wait_s: float = 0.0) -> float:
@@ -760,7 +804,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     runners = {"step": lambda: step_rows([64] if args.quick else [64, 128, 256], table),
                "settled": lambda: settled_rows(64 if args.quick else 256, table),
-               "startup": startup_rows, "node": lambda: node_rows(args.quick),
+               "startup": lambda: startup_rows(args.quick), "node": lambda: node_rows(args.quick),
                "large": lambda: large_rows(args.quick, table, record, progress,
                                            None if args.quick else ROOT / "docs" / "cost_vs_activity.png"),
                "soak": lambda: soak_rows(args.quick),
