@@ -289,7 +289,7 @@ class _Agent:
     bad_commands: OneWarning = field(default_factory=OneWarning)
     yaw: float = 0.0  # after the step before the last one (odometry's turn rate)
     odom_at: float = 0.0  # wall time of the last odometry
-    state_shown: str | None = None
+    state_shown: dict | None = None  # the state (as_dict) last published
 
 
 class AgentPorts:
@@ -374,8 +374,9 @@ class AgentPorts:
     # -- the set of agents -----------------------------------------------------------------
     def sync(self) -> None:
         """Match the per-agent topics and services to the world's agents (after a spawn, a
-        remove, a reset or a load); an agent that is new here starts with the command the
-        world holds for it and no cmd_vel."""
+        remove, a reset or a load). Each agent's command in force is read from the world; an
+        agent that is new here has no cmd_vel yet, the others keep their latest (a spawn must
+        not stop them; after a reset a controller still sending drives on at the next step)."""
         with self._served.lock:
             simulation = self._served.simulation
             names = simulation.agents()
@@ -386,7 +387,7 @@ class AgentPorts:
             if name not in self.agents:
                 self._create(name)
             agent = self.agents[name]
-            agent.command, agent.latest, agent.yaw = command_of(state), None, state.yaw
+            agent.command, agent.yaw = command_of(state), state.yaw
             agent.state_shown = None
             self._publish_state(name)
             self._publish_odom(name, state)
@@ -488,12 +489,11 @@ class AgentPorts:
             world = self._served.state
             state = state or self._served.simulation.agent(name)
             step = world.step
-        text = state_document(state, world.origin, world.voxel_size, step)
-        # the step alone changing is no news: compare without it
-        body = text.split("\n", 1)[1]
-        if force or body != agent.state_shown:
-            self.node.outputs.publish(_key(name, "state"), String(data=text))
-            agent.state_shown = body
+        shown = state.as_dict()  # the step alone changing is no news
+        if force or shown != agent.state_shown:
+            self.node.outputs.publish(_key(name, "state"), String(
+                data=state_document(state, world.origin, world.voxel_size, step)))
+            agent.state_shown = shown
 
     # -- reports ---------------------------------------------------------------------------
     def diagnostics(self) -> dict[str, object]:

@@ -257,6 +257,31 @@ def test_bad_commands_are_ignored_with_one_warning(node, client):
     assert diagnostics(client)["ledger_balanced"] == "True"
 
 
+def test_a_spawn_and_a_removal_leave_the_other_agents_driving(node, client):
+    edits = client.collect("/cellworld/edits", ParameterEvent, qos=EDITS_QOS)
+    publisher = command_publisher(client, "walker")
+    publisher.publish(twist(yaw_rate=math.tau / 64 / PERIOD))  # a turn: the body stays put
+    time.sleep(0.05)
+    step(client)
+    client.wait_for(edits, where=lambda e: e.node == "agents/walker/cmd_vel"
+                    and request(e)["turn"] == 1024)
+    time.sleep(0.3)
+    before = len(command_edits(edits, "walker"))
+    assert client.edit("/cellworld/spawn_agent", name="passer",
+                       position=[1.25, 1.25, 0.0]).successful
+    step(client, 2)
+    assert client.edit("/cellworld/remove_agent", name="passer").successful
+    step(client, 2)
+    time.sleep(0.3)
+    assert len(command_edits(edits, "walker")) == before  # no stop in between
+    assert latest_state(client, "walker", lambda d: d["yaw_fixed"] == 5 * 1024)
+    for back in (twist(yaw_rate=-5 * math.tau / 64 / PERIOD), twist()):  # yaw 0 again
+        publisher.publish(back)
+        time.sleep(0.05)
+        step(client)
+    assert latest_state(client, "walker", lambda d: d["yaw_fixed"] == 0)
+
+
 def test_mounted_camera_follows_its_agent_and_ignores_set_pose(node, client):
     poses = client.collect("/cellworld/camera/eye/pose", PoseStamped)
     first = client.wait_for(poses)
