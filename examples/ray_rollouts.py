@@ -20,8 +20,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-import cellworld_ros.envs  # noqa: F401 (registers the tasks)
-from cellworld_ros.envs import TASKS, env_id
+from cellworld_ros.envs import TASKS, env_id  # the import registers the tasks
 
 
 def rollout(env: gymnasium.Env, seed: int, steps: int) -> dict[str, np.ndarray]:

@@ -61,10 +61,11 @@ class CellworldVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
-        super().reset(seed=seed)
         if seed is None or isinstance(seed, (int, np.integer)):
+            super().reset(seed=seed)
             seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
-        else:
+        else:  # one per world (VectorEnv.reset takes only an int)
+            super().reset()
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 msg = f"reset needs one seed per world ({self.num_envs}), got {len(seeds)}"

@@ -9,8 +9,7 @@ import gymnasium
 import numpy as np
 from gymnasium.vector import AsyncVectorEnv
 
-import cellworld_ros.envs  # noqa: F401 (registers the tasks in this process)
-from cellworld_ros.envs import env_id
+from cellworld_ros.envs import env_id  # the import registers the tasks here
 
 SEED = 11
 ACTIONS = np.array([[1, 8], [8, 5], [5, 1]])  # forward, dig, turn_left: three steps of two envs

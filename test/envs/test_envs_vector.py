@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-import cellworld_ros.envs  # noqa: F401 (registers the tasks)
-from cellworld_ros.envs import TASKS, env_id
+from cellworld_ros.envs import TASKS, env_id  # the import registers the tasks
 
 SEED = 3
 WORLDS = 3
@@ -87,6 +86,16 @@ def test_every_task_has_a_vector_entry_point():
         obs, *_ = envs.step(envs.action_space.sample())
         assert envs.action_space.shape == (2,)
         envs.close()
+
+
+def test_vector_env_takes_a_seed_per_world():
+    envs = gymnasium.make_vec(env_id("Dig"), num_envs=2, vectorization_mode="vector_entry_point")
+    obs, _ = envs.reset(seed=[9, 4])
+    for i, seed in enumerate([9, 4]):
+        single, _ = gymnasium.make(env_id("Dig")).reset(seed=seed)
+        _assert_obs_equal(obs, i, single, f"world {i}, seed {seed}")
+    with pytest.raises(ValueError, match=r"one seed per world \(2\), got 3"):
+        envs.reset(seed=[1, 2, 3])
 
 
 def test_vector_env_refusals_name_the_bad_value():
