@@ -110,6 +110,11 @@ class CellworldNode(Node):
             spec_from_values({"name": name, **values}, world.origin, world.voxel_size)
             for name, values in parameters.declare_agents(self).items()])
         self.agents = AgentPorts(self, self._service, moved=self._agent_moved)
+        for name, camera in self.cameras.states.items():
+            if camera.settings.mount and camera.settings.mount not in self.agents.agents:
+                self.get_logger().warning(
+                    f"camera {name!r} is mounted on {camera.settings.mount!r}, which is no "
+                    f"agent: it stays where its parameters put it until that agent is spawned")
 
         edit = SetParametersAtomically
         self.create_service(edit, "~/spawn", self._service(self._spawn))
