@@ -1,7 +1,9 @@
 """A second machine: the node in one network namespace, a controller in another, joined by a
 veth pair (192.0.2.1/24 and 192.0.2.2/24, the documentation range), so that DDS has to cross a
 network interface. Fast DDS is given a UDPv4-only profile in both (the namespaces share
-/dev/shm, where its shared-memory transport would otherwise carry the data). The controller
+/dev/shm: this rules its shared-memory transport out; with the node's own profile, shared memory
+and UDP, Fast DDS 2.14 was seen to use the veth too, and with the two ends in different subnets
+the controller reached nothing). The controller
 spawns an agent, drives it, digs with it, and receives its odometry and its camera's image; the
 veth's counters show that the bytes crossed it.
 
