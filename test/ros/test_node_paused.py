@@ -44,7 +44,7 @@ def test_late_joiner_gets_world_info_and_the_exact_cloud(paused_node, client, ta
     info = yaml.safe_load(client.wait_for(infos).data)
     assert info["world_size"] == [32, 32, 24] and info["frame_id"] == "world"
     assert [e["name"] for e in info["elements"]] == ["vacuum", "stone", "sand", "water", "lava",
-                                                     "steam"]
+                                                     "steam", "agent"]
     assert info["scene"]["name"] == "sand_stream" and "fills" in info["scene"]["text"]
     cloud = client.wait_for(clouds)
     assert cloud.header.frame_id == "world"
@@ -68,7 +68,7 @@ def test_markers_one_cube_list_per_element(paused_node, client, table):
     markers = client.wait_for(client.collect("/cellworld/markers", MarkerArray))
     world = expected_world(table).world
     by_ns = {m.ns: m for m in markers.markers}
-    assert set(by_ns) == {"stone", "sand", "water", "lava", "steam"}
+    assert set(by_ns) == {"stone", "sand", "water", "lava", "steam", "agent"}
     for element in table.elements[1:]:
         m = by_ns[element.name]
         count = int((world.grid == element.id).sum())
