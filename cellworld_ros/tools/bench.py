@@ -31,6 +31,7 @@ from ..core.jit import jit_parallel
 from ..ros.paths import config_dir, share_dir
 from . import bench_scenes
 from .bench_agents import agents_rows
+from .bench_agents_node import agents_node_rows
 from .bench_envs import envs_rows
 from .bench_large import large_rows
 
@@ -781,7 +782,7 @@ def write_readme_table(rows: list[dict]) -> None:
 
 #: The benchmark groups, in the order they run and their rows are kept.
 GROUP_ORDER = ("step", "settled", "large", "startup", "node", "soak", "camera", "record",
-               "live_view", "agents", "envs")
+               "live_view", "agents", "agents_node", "envs")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -815,6 +816,7 @@ def main(argv: list[str] | None = None) -> int:
                + camera_rows(64 if args.quick else 128, table),
                "live_view": lambda: _live_view_rows(args.quick),
                "agents": lambda: agents_rows(args.quick, table, record, progress),
+               "agents_node": lambda: agents_node_rows(args.quick, record, progress),
                "envs": lambda: envs_rows(args.quick, record, progress)}
     # a partial rerun keeps the other groups' rows; a full run keeps only those of groups that
     # fail in it (rows of groups this version no longer has are dropped, as before)
