@@ -92,7 +92,9 @@ def test_a_full_run_drops_rows_of_groups_it_no_longer_has(results, monkeypatch):
                                     "large": "large_rows", "startup": "startup_rows",
                                     "node": "node_rows", "soak": "soak_rows",
                                     "camera": "camera_rows", "record": "_record_rows",
-                                    "live_view": "_live_view_rows"}[name],
+                                    "live_view": "_live_view_rows", "agents": "agents_rows",
+                                    "agents_node": "agents_node_rows",
+                                    "envs": "envs_rows"}[name],
                             lambda *args, **kwargs: [])
     monkeypatch.setattr(bench, "camera_node_rows", lambda: [])
     assert bench.main(["cellworld_bench", "--output", str(results), "--no-readme"]) == 0
