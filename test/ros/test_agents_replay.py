@@ -77,26 +77,31 @@ def recorded(node, tmp_path_factory):
         publisher_of(client, "rock")  # the scene's agent is served too
         scout = publisher_of(client, "scout")
         recording = Recording(bag, "--quiet")
-        r = client.edit("/cellworld/spawn_agent", name="digger", position=[1.05, 1.05, 0.0])
-        assert r.successful, r.reason
-        r = client.edit("/cellworld/spawn", cells=[11, 10, 0, 11, 10, 1], element="sand")
-        assert r.successful, r.reason
-        r = client.edit("/cellworld/agents/digger/dig", target="front", count=2)
-        # (the node runs: the upper sand cell may have slid off the lower one by now)
-        assert r.successful and int(reason_value(r.reason, "dug")) >= 1, r.reason
-        drive(scout, 1.0, x=0.6, yaw_rate=0.8)
-        drive(scout, 0.5, y=0.4)
-        digger = publisher_of(client, "digger")
-        drive(digger, 0.4, x=0.5)
-        r = client.edit("/cellworld/agents/digger/place", target="front", count=1)
-        assert r.successful and r.reason.startswith("dug=0 placed=1"), r.reason
-        drive(digger, 0.3, z=1.0)
-        time.sleep(0.8)  # both controllers silent: timeouts stop them
-        r = client.edit("/cellworld/remove_agent", name="digger")
-        assert r.successful, r.reason
-        assert time.time() < deadline
-        time.sleep(2.2)  # two more /diagnostics
-        code, _, err = recording.stop()
+        try:
+            r = client.edit("/cellworld/spawn_agent", name="digger", position=[1.05, 1.05, 0.0])
+            assert r.successful, r.reason
+            r = client.edit("/cellworld/spawn", cells=[11, 10, 0, 11, 10, 1], element="sand")
+            assert r.successful, r.reason
+            r = client.edit("/cellworld/agents/digger/dig", target="front", count=2)
+            # (the node runs: the upper sand cell may have slid off the lower one by now)
+            assert r.successful and int(reason_value(r.reason, "dug")) >= 1, r.reason
+            drive(scout, 1.0, x=0.6, yaw_rate=0.8)
+            drive(scout, 0.5, y=0.4)
+            digger = publisher_of(client, "digger")
+            drive(digger, 0.4, x=0.5)
+            r = client.edit("/cellworld/agents/digger/place", target="front", count=1)
+            assert r.successful and r.reason.startswith("dug=0 placed=1"), r.reason
+            drive(digger, 0.3, z=1.0)
+            time.sleep(0.8)  # both controllers silent: timeouts stop them
+            r = client.edit("/cellworld/remove_agent", name="digger")
+            assert r.successful, r.reason
+            assert time.time() < deadline
+            time.sleep(2.2)  # two more /diagnostics
+            code, _, err = recording.stop()
+        finally:  # a failed step above must not leave the recorder running
+            if recording.proc.poll() is None:
+                recording.proc.kill()
+                recording.proc.wait()
         assert code == 0, err
     return bag
 
