@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable
 
 from ..core import ElementTable, World, threading_layer
-from ..tools.precompile import STEP, compile_parts, probe_grid
+from ..tools.precompile import STEPPING, compile_parts, probe_grid
 from . import priority
 
 
@@ -29,7 +29,10 @@ class KernelLoader:
                  done: Callable[[float, str, Exception | None], None],
                  rest_done: Callable[[float, list[str]], None] | None = None) -> None:
         """``done(seconds, threading_layer, error)`` is called on the loader's thread when
-        the step kernel is in (``error`` None), or could not be loaded; ``ready`` is set first.
+        the kernels a step runs are in (the step kernel, and the agents' step where the table
+        has agents: else the first step would compile it on the executor's thread, which
+        answers no service meanwhile), or could not be loaded (``error``: the first failure);
+        ``ready`` is set first.
         ``rest_done(seconds, failures)`` when the other kernels are in as well (``failures``:
         a line per part that failed, which the node compiles again when it needs it)."""
         self._grid = probe_grid(world.grid)  # a corner: its type is what counts
@@ -47,10 +50,15 @@ class KernelLoader:
     def _load(self) -> None:
         start = time.perf_counter()
         failures = []
-        for name, seconds, error in compile_parts(self._grid, self._table):
-            if name == STEP:
+        stepping_error: Exception | None = None
+        for name, _, error in compile_parts(self._grid, self._table):
+            if name in STEPPING:
+                stepping_error = stepping_error or error
+                if name != STEPPING[-1]:
+                    continue
                 self.ready.set()  # done trying: after a failure a step raises, a fault again
-                self._done(seconds, "" if error else threading_layer(), error)
+                self._done(time.perf_counter() - start,
+                           "" if stepping_error else threading_layer(), stepping_error)
                 # the rest may take the cores stepping does not use, no more
                 priority.lower()
                 start = time.perf_counter()

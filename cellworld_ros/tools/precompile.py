@@ -18,8 +18,9 @@ import numpy as np
 
 from ..core import ElementTable, Simulation, World, count_elements, state_hash
 
-#: The first part, the one stepping waits for.
-STEP = "step kernel"
+#: The parts stepping waits for (a step of a world with agents runs both kernels), first.
+STEP, AGENTS = "step kernel", "agents' step"
+STEPPING = (STEP, AGENTS)
 
 
 def _step(grid: np.ndarray, table: ElementTable) -> None:
@@ -65,7 +66,7 @@ def _camera(grid: np.ndarray, table: ElementTable) -> None:
 
 #: (name, part), in the order a start needs them.
 PARTS: tuple[tuple[str, Callable[[np.ndarray, ElementTable], None]], ...] = (
-    (STEP, _step), ("agents' step", _agents), ("state hash", _summaries), ("cloud", _cloud),
+    (STEP, _step), (AGENTS, _agents), ("state hash", _summaries), ("cloud", _cloud),
     ("voxel grid", _voxel_grid), ("camera", _camera))
 
 
