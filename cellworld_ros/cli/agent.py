@@ -102,6 +102,8 @@ def register(commands) -> None:
 
     from . import teleop  # its own module: terminal handling
     teleop.register(verbs, parent)
+    for name, verb in verbs.choices.items():  # errors say "cellworld agent drive: ..."
+        verb.set_defaults(command=f"agent {name}")
 
 
 # -- helpers ---------------------------------------------------------------------------------

@@ -165,8 +165,8 @@ def _teleop(parser, args) -> int:
 
     stdin = sys.stdin.fileno()
     if not os.isatty(stdin):
-        raise CliError("agent teleop needs a terminal: stdin is not a tty ('cellworld agent "
-                       "drive' drives without one)", code=USAGE)
+        raise CliError("needs a terminal: stdin is not a tty ('cellworld agent drive' drives "
+                       "without one)", code=USAGE)
     for option in ("speed", "turn_rate", "hold", "rate"):
         finite(getattr(args, option), f"--{option.replace('_', '-')}")
     if args.hold <= 0 or args.rate <= 0:

@@ -167,7 +167,8 @@ REFUSALS = [  # each waits out its timeout: the node must be found within it
      "has no agent 'nobody' (no service /cellworld/agents/nobody/place"),
     (["state", "nobody", LACKING], 1,
      "has no agent 'nobody' (no topic /cellworld/agents/nobody/state"),
-    (["list", "--node", "/nobody_here", SHORT], 1, "no node /nobody_here in reach after 3 s"),
+    (["list", "--node", "/nobody_here", SHORT], 1,
+     "cellworld agent list: no node /nobody_here in reach after 3 s"),
 ]
 
 
@@ -191,7 +192,7 @@ def test_an_agent_the_node_lacks_and_no_node_exit_1(node):
     (["dig", "walker", "--target", "below", "--box", "0", "0", "0", "1", "1", "1"],
      "--target below and a region (--box) exclude each other"),
     (["place", "walker", "--cells", "1", "2"], "--cells takes triples"),
-    (["teleop", "walker"], "agent teleop needs a terminal: stdin is not a tty"),
+    (["teleop", "walker"], "cellworld agent teleop: needs a terminal: stdin is not a tty"),
 ])
 def test_a_usage_error_exits_2(args, reason):
     result = cellworld("agent", *args, SHORT, stdin=subprocess.DEVNULL)
