@@ -165,7 +165,6 @@ def main() -> int:
             return 1
         ids = {e["name"]: e["id"] for e in me.info["elements"]}
         voxel = me.info["voxel_size"]
-        size = np.array(me.info["world_size"]) * voxel
         origin = np.array(me.info["origin"])
         floor = origin[2]
         def cell_centre(fx: float, fy: float) -> np.ndarray:
