@@ -238,7 +238,7 @@ class Client:
         if client is None:
             client = self._clients[name] = self.node.create_client(srv_type, name)
         # (again after a node restart: a request sent before discovery is lost)
-        if not client.service_is_ready() and not client.wait_for_service(timeout_sec=timeout):
+        if not self._wait_for_service(client, timeout):
             msg = f"service {name} not available"
             raise TimeoutError(msg)
         done = threading.Event()
@@ -248,6 +248,17 @@ class Client:
             msg = f"no reply from {name} in {timeout} s"
             raise TimeoutError(msg)
         return future.result()
+
+    def _wait_for_service(self, client, timeout: float) -> bool:
+        """Whether ``client``'s service is there within ``timeout`` s. rclpy's own
+        wait_for_service looks every 0.25 s; each first call of a process waits for discovery,
+        so this looks every 10 ms."""
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() >= deadline or not self.context.ok():
+                return False
+            time.sleep(0.01)
+        return True
 
     def edit(self, service: str, **params):
         """Call a SetParametersAtomically service with ``params``; the SetParametersResult."""
