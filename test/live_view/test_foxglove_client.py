@@ -21,7 +21,7 @@ SAND = 2
 BOX = [1.0, 1.0, 1.0, 1.45, 1.45, 1.45]  # 5 x 5 x 5 cells of the empty box (0.1 m)
 CLICK, CLICK_JSON = [3.0, 3.0, 1.0], [4.0, 4.0, 1.0]
 SERVICES = {"spawn", "remove", "clear", "reset_simulation", "set_paused", "step_simulation",
-            "save_world", "load_world", "list_worlds"}
+            "save_world", "load_world", "list_worlds", "spawn_agent", "remove_agent"}
 
 
 @pytest.fixture(scope="module", params=["single_threaded", "events"])

@@ -72,10 +72,10 @@ def test_a_stop_during_the_cameras_first_compile_ends_the_node(tmp_path, client,
     cache = shutil.copytree(cache_without_the_camera, tmp_path / "cache")
     images = client.collect("/cellworld/camera/main/image_raw", Image)  # makes it render
     node = node_with_cache(cache)
-    deadline = time.time() + 120
-    while "step kernel loaded" not in node.output() and time.time() < deadline:
-        time.sleep(0.05)
-    assert "step kernel loaded" in node.output(), node.output()
-    time.sleep(1.0)  # the camera's kernel compiles now (for the subscriber, or ahead of it)
+    # The node serves: the camera's kernel compiles now for the subscriber (on the view
+    # thread, from the start, while the loader loads the cached step kernel; a compile takes
+    # several seconds). Waiting for "step kernel loaded" instead was too late on a quiet host:
+    # loading the cached parallel step kernel took about as long as the camera's compile.
+    time.sleep(1.0)
     assert not images, "a frame came before the stop: the camera's compile was over"
     stop_within_deadline(node, sig)
