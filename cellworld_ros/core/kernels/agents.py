@@ -130,6 +130,20 @@ def _first_not_free(grid, free, wall, x0, y0, z0, x1, y1, z1, bx0, by0, bz0, bx1
 
 
 @jit
+def _after(i: int, j: int, k: int, y0: int, z0: int, y1: int, z1: int):
+    """The cell after (i, j, k) in x, y, z order within a box whose y and z span y0..y1 and
+    z0..z1."""
+    k += 1
+    if k > z1:
+        k = z0
+        j += 1
+        if j > y1:
+            j = y0
+            i += 1
+    return i, j, k
+
+
+@jit
 def _shift_body(grid, agent_id, stable, tile, row, dx, dy, dz) -> None:
     """Move the body of ``row`` by (dx, dy, dz), each -1, 0 or 1; the caller checked that every
     cell it enters is free. The contents of the entered cells move, in order, into the cells
@@ -144,26 +158,11 @@ def _shift_body(grid, agent_id, stable, tile, row, dx, dy, dz) -> None:
                 if x0 <= i <= x1 and y0 <= j <= y1 and z0 <= k <= z1:
                     continue
                 # the next cell of the old body that the new one does not cover
-                while True:
-                    ni, nj, nk = li - dx, lj - dy, lk - dz
-                    if not (x0 <= ni <= x1 and y0 <= nj <= y1 and z0 <= nk <= z1):
-                        break
-                    lk += 1
-                    if lk > z1:
-                        lk = z0
-                        lj += 1
-                        if lj > y1:
-                            lj = y0
-                            li += 1
+                while x0 <= li - dx <= x1 and y0 <= lj - dy <= y1 and z0 <= lk - dz <= z1:
+                    li, lj, lk = _after(li, lj, lk, y0, z0, y1, z1)
                 grid[li, lj, lk] = grid[i, j, k]
                 grid[i, j, k] = agent_id
-                lk += 1
-                if lk > z1:
-                    lk = z0
-                    lj += 1
-                    if lj > y1:
-                        lj = y0
-                        li += 1
+                li, lj, lk = _after(li, lj, lk, y0, z0, y1, z1)
     row[X] += dx
     row[Y] += dy
     row[Z] += dz
