@@ -60,10 +60,10 @@ def stop_within_deadline(node: NodeProcess, sig: int) -> None:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_stop_during_the_step_kernels_first_compile_ends_the_node(tmp_path, sig):
-    node = node_with_cache(tmp_path / "empty_cache")
-    time.sleep(1.0)
-    assert "step kernel loaded" not in node.output(), "the compile was over before the stop"
-    stop_within_deadline(node, sig)
+    with node_with_cache(tmp_path / "empty_cache") as node:  # stopped even when a check fails
+        time.sleep(1.0)
+        assert "step kernel loaded" not in node.output(), "the compile was over before the stop"
+        stop_within_deadline(node, sig)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -71,11 +71,12 @@ def test_a_stop_during_the_cameras_first_compile_ends_the_node(tmp_path, client,
                                                             cache_without_the_camera):
     cache = shutil.copytree(cache_without_the_camera, tmp_path / "cache")
     images = client.collect("/cellworld/camera/main/image_raw", Image)  # makes it render
-    node = node_with_cache(cache)
-    # The node serves: the camera's kernel compiles now for the subscriber (on the view
-    # thread, from the start, while the loader loads the cached step kernel; a compile takes
-    # several seconds). Waiting for "step kernel loaded" instead was too late on a quiet host:
-    # loading the cached parallel step kernel took about as long as the camera's compile.
-    time.sleep(1.0)
-    assert not images, "a frame came before the stop: the camera's compile was over"
-    stop_within_deadline(node, sig)
+    with node_with_cache(cache) as node:  # stopped even when a check fails
+        # The node serves: the camera's kernel compiles now for the subscriber (on the view
+        # thread, from the start, while the loader loads the cached step kernel; a compile
+        # takes several seconds). Waiting for "step kernel loaded" instead was too late on a
+        # quiet host: loading the cached parallel step kernel took about as long as the
+        # camera's compile.
+        time.sleep(1.0)
+        assert not images, "a frame came before the stop: the camera's compile was over"
+        stop_within_deadline(node, sig)
