@@ -190,6 +190,20 @@ class Client:
         self._subscriptions[id(received)] = subscription
         return received
 
+    def publisher(self, topic: str, msg_type, qos=10, timeout: float = 10.0,
+                  subscribers: int = 1):
+        """A publisher on ``topic`` once ``subscribers`` subscriptions have matched it (a
+        message published before that is lost); TimeoutError after ``timeout`` s."""
+        publisher = self.node.create_publisher(msg_type, topic, qos)
+        deadline = time.time() + timeout
+        while publisher.get_subscription_count() < subscribers:
+            if time.time() > deadline:
+                msg = (f"{topic}: {publisher.get_subscription_count()} of {subscribers} "
+                       f"subscribers matched in {timeout} s")
+                raise TimeoutError(msg)
+            time.sleep(0.02)
+        return publisher
+
     def stop_collecting(self, received: list) -> None:
         """Unsubscribe what ``collect`` returned ``received`` for."""
         self.node.destroy_subscription(self._subscriptions.pop(id(received)))

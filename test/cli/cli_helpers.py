@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from cellworld_ros.client import NodeProcess
@@ -83,3 +83,18 @@ def mcap_messages(path: Path) -> dict[str, list[bytes]]:
             assert decoded is not None
             found.setdefault(channel.topic, []).append(message.data)
     return found
+
+
+def rewrite(source: Path, target: Path, topic: str, change) -> None:
+    """A copy of the bag with each message of ``topic`` passed through ``change`` (decoded
+    message in, message or None to drop it out)."""
+    with Reader(source) as reader, Writer(target, version=9) as writer:
+        connections = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=STORE)
+                       for c in reader.connections}
+        for connection, stamp, data in reader.messages():
+            if connection.topic == topic:
+                message = change(STORE.deserialize_cdr(data, connection.msgtype))
+                if message is None:
+                    continue
+                data = STORE.serialize_cdr(message, connection.msgtype)
+            writer.write(connections[connection.id], stamp, data)

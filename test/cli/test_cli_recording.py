@@ -16,13 +16,13 @@ from mcap.exceptions import EndOfFile
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.rosbag2 import Reader, Writer
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
 
 from cellworld_ros.client import Client
 
-from cli_helpers import STORE, Recording, cellworld, mcap_messages, rosbags_messages, start_node
+from cli_helpers import (STORE, Recording, cellworld, mcap_messages, rewrite, rosbags_messages,
+                         start_node)
 
 NODE_TOPICS = {"/cellworld/world_info", "/cellworld/points", "/cellworld/markers",
                "/cellworld/edits", "/clock", "/diagnostics"}
@@ -216,21 +216,6 @@ def test_replay_of_a_recorded_run_gives_identical_hashes(recorded_run):
     assert checked[0] > 6 and checked[1] > 7  # edits and /diagnostics hashes
     info = cellworld("bag", "info", str(recorded_run))
     assert "Runs:               2" in info.stdout, info.stdout
-
-
-def rewrite(source: Path, target: Path, topic: str, change) -> None:
-    """A copy of the bag with each message of ``topic`` passed through ``change`` (decoded
-    message in, message or None to drop it out)."""
-    with Reader(source) as reader, Writer(target, version=9) as writer:
-        connections = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=STORE)
-                       for c in reader.connections}
-        for connection, stamp, data in reader.messages():
-            if connection.topic == topic:
-                message = change(STORE.deserialize_cdr(data, connection.msgtype))
-                if message is None:
-                    continue
-                data = STORE.serialize_cdr(message, connection.msgtype)
-            writer.write(connections[connection.id], stamp, data)
 
 
 def replay_rewritten(source: Path, target: Path, topic: str, change):

@@ -24,10 +24,7 @@ def node():
 
 
 def click(client, x, y, z, frame="world"):
-    publisher = client.node.create_publisher(PointStamped, "/clicked_point", 10)
-    deadline = time.time() + 10
-    while publisher.get_subscription_count() == 0 and time.time() < deadline:
-        time.sleep(0.02)
+    publisher = client.publisher("/clicked_point", PointStamped)
     msg = PointStamped()
     msg.header.frame_id = frame
     msg.point.x, msg.point.y, msg.point.z = float(x), float(y), float(z)

@@ -76,12 +76,7 @@ def latest_state(client, name: str, where=lambda d: True, timeout: float = 10.0)
 
 
 def command_publisher(client, name: str):
-    publisher = client.node.create_publisher(Twist, f"/cellworld/agents/{name}/cmd_vel", 10)
-    deadline = time.time() + 10
-    while publisher.get_subscription_count() == 0 and time.time() < deadline:
-        time.sleep(0.02)
-    assert publisher.get_subscription_count() == 1
-    return publisher
+    return client.publisher(f"/cellworld/agents/{name}/cmd_vel", Twist)
 
 
 def twist(x=0.0, y=0.0, z=0.0, yaw_rate=0.0) -> Twist:

@@ -4,19 +4,16 @@ reproduced offline; a command change dropped from the bag is caught (msg_convent
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from geometry_msgs.msg import Twist
 from rosgraph_msgs.msg import Clock
-from rosbags.rosbag2 import Reader, Writer
 
 from cellworld_ros.client import Client, reason_value
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cli"))
-from cli_helpers import STORE, Recording, cellworld, rosbags_messages, start_node  # noqa: E402
+from cli_helpers import STORE, Recording, cellworld, rewrite, rosbags_messages, start_node
 
 EDITS = "/cellworld/edits"
 
@@ -55,12 +52,7 @@ def drive(publisher, seconds: float, x=0.0, y=0.0, z=0.0, yaw_rate=0.0) -> None:
 
 
 def publisher_of(client, name: str):
-    publisher = client.node.create_publisher(Twist, f"/cellworld/agents/{name}/cmd_vel", 10)
-    deadline = time.time() + 10
-    while publisher.get_subscription_count() == 0 and time.time() < deadline:
-        time.sleep(0.02)
-    assert publisher.get_subscription_count() == 1
-    return publisher
+    return client.publisher(f"/cellworld/agents/{name}/cmd_vel", Twist)
 
 
 @pytest.fixture(scope="module")
@@ -133,20 +125,6 @@ def test_replay_reproduces_every_hash_of_a_run_with_agents(recorded):
     assert "every hash identical" in result.stdout.splitlines()[-1]
 
 
-def rewrite(source: Path, target: Path, change) -> None:
-    """A copy of the bag with each edit passed through ``change`` (None drops it)."""
-    with Reader(source) as reader, Writer(target, version=9) as writer:
-        connections = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=STORE)
-                       for c in reader.connections}
-        for connection, stamp, data in reader.messages():
-            if connection.topic == EDITS:
-                message = change(STORE.deserialize_cdr(data, connection.msgtype))
-                if message is None:
-                    continue
-                data = STORE.serialize_cdr(message, connection.msgtype)
-            writer.write(connections[connection.id], stamp, data)
-
-
 def test_a_dropped_command_change_is_caught(recorded, tmp_path):
     events = edits_of(recorded)
     dropped = next(e for e in events if e.node == "agents/scout/cmd_vel")  # scout's first
@@ -154,7 +132,7 @@ def test_a_dropped_command_change_is_caught(recorded, tmp_path):
 
     def drop(event):
         return None if _int(event, "seq") == seq else event
-    rewrite(recorded, tmp_path / "gap", drop)
+    rewrite(recorded, tmp_path / "gap", EDITS, drop)
     result = cellworld("replay", str(tmp_path / "gap"), timeout=300)
     assert result.returncode == 1, result.stdout
     assert f"expected edit seq {seq}, next recorded is seq {seq + 1}" in result.stderr
@@ -170,7 +148,7 @@ def test_a_dropped_command_change_is_caught(recorded, tmp_path):
                 if p.name == "seq":
                     p.value.integer_value -= 1
         return event
-    rewrite(recorded, tmp_path / "renumbered", drop_and_renumber)
+    rewrite(recorded, tmp_path / "renumbered", EDITS, drop_and_renumber)
     result = cellworld("replay", str(tmp_path / "renumbered"), timeout=300)
     assert result.returncode == 1, result.stdout
     assert "state differs at step" in result.stderr, result.stderr

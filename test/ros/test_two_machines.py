@@ -60,10 +60,7 @@ with Client("remote_controller") as c:
     images = c.collect("/cellworld/camera/remote_eye/image_raw", Image)
     states = c.collect("/cellworld/agents/remote/state", String)
     first = c.wait_for(odom, timeout=60)
-    pub = c.node.create_publisher(Twist, "/cellworld/agents/remote/cmd_vel", 10)
-    deadline = time.time() + 30
-    while pub.get_subscription_count() == 0 and time.time() < deadline:
-        time.sleep(0.02)
+    pub = c.publisher("/cellworld/agents/remote/cmd_vel", Twist, timeout=30.0)
     for _ in range(30):  # turn on the spot, 1.5 s at 20 Hz
         pub.publish(Twist(angular=Vector3(z=1.0)))
         time.sleep(0.05)
