@@ -9,6 +9,7 @@ the state hash and replay are exact. This module validates requests and turns ro
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -276,6 +277,18 @@ def new_row(cell: tuple[int, int, int], size: tuple[int, int, int], yaw: float,
     return row
 
 
+def last_tool_of(agents: Agents, a: int, names: dict[int, str]) -> ToolResult | None:
+    """What agent ``a``'s last dig or place moved (``AgentState.last_tool``), None before
+    its first."""
+    row = agents.ints[a]
+    if row[kernel.TOOL] == kernel.TOOL_NONE:
+        return None
+    moved = int(row[kernel.TOOL_CELLS])
+    dug = moved if row[kernel.TOOL] == kernel.TOOL_DIG else 0
+    return ToolResult(dug=dug, placed=moved - dug, carried=int(agents.carried[a].sum()),
+                      per_element={names[e]: int(n) for e, n in enumerate(agents.tool[a]) if n})
+
+
 def state_of(agents: Agents, a: int, names: dict[int, str], supported: bool) -> AgentState:
     """Agent ``a`` as plain values; ``names`` maps element ids to names (walls: 'wall')."""
     row = [int(v) for v in agents.ints[a]]
@@ -287,13 +300,7 @@ def state_of(agents: Agents, a: int, names: dict[int, str], supported: bool) -> 
         blocked = {"element": names.get(row[kernel.BLOCKED_ELEMENT], "wall"),
                    "cell": (row[kernel.BLOCKED_X], row[kernel.BLOCKED_Y], row[kernel.BLOCKED_Z])}
     carried = {names[e]: int(n) for e, n in enumerate(agents.carried[a]) if n}
-    last_tool = None
-    if row[kernel.TOOL] != kernel.TOOL_NONE:
-        moved = int(row[kernel.TOOL_CELLS])
-        dug = moved if row[kernel.TOOL] == kernel.TOOL_DIG else 0
-        last_tool = ToolResult(dug=dug, placed=moved - dug, carried=int(agents.carried[a].sum()),
-                               per_element={names[e]: int(n)
-                                            for e, n in enumerate(agents.tool[a]) if n})
+    last_tool = last_tool_of(agents, a, names)
     fixed = (row[kernel.CMD_FORWARD], row[kernel.CMD_LATERAL], row[kernel.CMD_TURN],
              bool(row[kernel.CMD_JUMP]))
     command = (fixed[0] / kernel.ONE, fixed[1] / kernel.ONE, fixed[2] / kernel.ONE * 2 * math.pi,
@@ -322,6 +329,11 @@ class AgentTables(NamedTuple):
     names: dict[int, str]  # element names by id, the walls' id named 'wall'
 
 
+#: kernel.trig_tables once per process (read-only arrays, 3 ms to build: every Simulation, so
+#: every environment reset, asks for them)
+_trig_tables = functools.cache(kernel.trig_tables)
+
+
 def agent_tables(table: ElementTable) -> AgentTables:
     free = np.zeros(table.size, dtype=np.bool_)
     solid = np.zeros(table.size, dtype=np.bool_)
@@ -329,7 +341,7 @@ def agent_tables(table: ElementTable) -> AgentTables:
         free[e.id] = e.state != "solid"
         solid[e.id] = e.state == "solid"
     agent_id = next((e.id for e in table.elements if e.name == AGENT_ELEMENT), -1)
-    cos, sin = kernel.trig_tables()
+    cos, sin = _trig_tables()
     return AgentTables(free, solid, table.wall, agent_id, cos, sin,
                        {**table.names, table.wall: "wall"})
 

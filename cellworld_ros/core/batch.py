@@ -16,11 +16,12 @@ to its slot: adopt it again.
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
 
 from . import agents as bodies
 from .elements import ElementTable
 from .errors import EditError
-from .jit import jit, threads
+from .jit import jit, jit_parallel
 from .kernels import agents as agent_kernel
 from .kernels import margolus
 from .partition import _keeps
@@ -30,25 +31,43 @@ from .simulation import Simulation
 
 
 @jit
+def _step_world_serial(grid, offsets, key, tables, stable, dirty, use_stable, counts,
+                       paths) -> None:
+    """margolus.step_world with one worker, without its parallel region: the batch's threads
+    share out the worlds, and a parallel region inside each (nested) kept both cores spinning
+    (38 ms a step of 16 worlds on 2 threads against 0.37 ms on one). The same groups in the
+    same order as step_world's one worker takes them."""
+    flat = grid.reshape(-1)
+    leftover = np.empty(margolus._blocks_on(grid.shape[2], offsets[2]) + 4, dtype=np.int64)
+    touched = np.zeros(stable.shape[2], dtype=np.uint16)
+    for g in range(margolus.GROUPS):
+        margolus._step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
+                             grid.shape, key, tables, counts, paths)
+
+
+@jit_parallel
 def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dirty,
-               use_stable, counts, paths, workers, ints, carried, tool, free, solid, wall,
-               agent_id, cos, sin) -> None:
+               use_stable, counts, paths, ints, carried, tool, free, solid, wall, agent_id, cos,
+               sin, consumes, produces, consumed, produced) -> None:
     """One step of every world ``b`` of the batch with ``active[b]``, as Simulation.step
     takes it: arrays are stacked on a first axis of B (``offsets[b]`` the world's partition
     offsets, ``seeds[b]`` and ``steps[b]`` its seed and step counter, ``blocks[b]`` the blocks
-    stepped, all updated in place)."""
-    for b in range(grids.shape[0]):
+    stepped, ``consumed[b]`` and ``produced[b]`` its ledger's reaction counts, all updated in
+    place). The worlds share out over the threads, one world per iteration: a small world
+    steps faster on one thread than it wakes a second, and the worlds are independent, so the
+    result is the same whatever the thread count."""
+    for b in prange(grids.shape[0]):
         if not active[b]:
             continue
         grid = grids[b]
+        counts[b] = 0
         agent_kernel.step_agents(grid, ints[b], carried[b], tool[b], free, solid, wall, agent_id,
                                  stable[b], TILE, cos, sin)
         ox, oy, oz = offsets[b, 0], offsets[b, 1], offsets[b, 2]
         nx, ny, nz = grid.shape
         blocks[b] += ((nx + ox + 1) // 2) * ((ny + oy + 1) // 2) * ((nz + oz + 1) // 2)
-        margolus.step_world(grid, (ox, oy, oz), step_key(seeds[b], steps[b], DOMAIN_BLOCK),
-                            tables, stable[b], dirty[b], use_stable, counts[b], paths[b],
-                            workers)
+        _step_world_serial(grid, (ox, oy, oz), step_key(seeds[b], steps[b], DOMAIN_BLOCK),
+                           tables, stable[b], dirty[b], use_stable, counts[b], paths[b])
         if use_stable:
             margolus.settle_tiles(stable[b], dirty[b], 1 << (ox + 2 * oy + 4 * oz))
         step = steps[b] + 1
@@ -57,6 +76,50 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
         offsets[b, 0] = ox if _keeps(seeds[b], step, 0) else 1 - ox
         offsets[b, 1] = oy if _keeps(seeds[b], step, 1) else 1 - oy
         offsets[b, 2] = step % 2
+        # Ledger.record_reactions: fired[r] @ consumes and @ produces, in integers
+        for r in range(consumes.shape[0]):
+            fired = 0
+            for g in range(counts.shape[1]):
+                fired += counts[b, g, r]
+            if fired:
+                for e in range(consumes.shape[1]):
+                    consumed[b, e] += fired * consumes[r, e]
+                    produced[b, e] += fired * produces[r, e]
+
+
+@jit_parallel
+def observe_batch(grids, ints, k: int, wall: int, out) -> None:
+    """``kernels.agents.observe_voxels`` of agent 0 of every world into ``out[b]`` (B, k, k,
+    k): the same cells, copied a column of z at a time where the column lies inside."""
+    nz = grids.shape[3]
+    half = k // 2
+    for b in prange(grids.shape[0]):
+        grid = grids[b]
+        row = ints[b, 0]
+        q = agent_kernel.front_quadrant(row[agent_kernel.YAW])
+        fx, fy = (1, 0) if q == 0 else (0, 1) if q == 1 else (-1, 0) if q == 2 else (0, -1)
+        lx, ly = -fy, fx
+        ci = row[agent_kernel.X] + (row[agent_kernel.W] - 1) // 2
+        cj = row[agent_kernel.Y] + (row[agent_kernel.D] - 1) // 2
+        ck = row[agent_kernel.Z] + (row[agent_kernel.H] - 1) // 2
+        # the w of the view that lie inside on z: the same for every column
+        w0 = max(0, half - ck)
+        w1 = min(k, nz + half - ck)
+        for u in range(k):
+            for v in range(k):
+                i = ci + (u - half) * fx + (v - half) * lx
+                j = cj + (u - half) * fy + (v - half) * ly
+                column = out[b, u, v]
+                if 0 <= i < grids.shape[1] and 0 <= j < grids.shape[2] and w0 < w1:
+                    for w in range(w0):
+                        column[w] = wall
+                    for w in range(w0, w1):
+                        column[w] = grid[i, j, ck + w - half]
+                    for w in range(w1, k):
+                        column[w] = wall
+                else:
+                    for w in range(k):
+                        column[w] = wall
 
 
 class Batch:
@@ -79,6 +142,8 @@ class Batch:
         self.ints = np.zeros((size, agents, agent_kernel.COLUMNS), np.int64)
         self.carried = np.zeros((size, agents, table.size), np.int64)
         self.tool = np.zeros((size, agents, table.size), np.int64)
+        self.consumed = np.zeros((size, table.size), np.int64)
+        self.produced = np.zeros((size, table.size), np.int64)
         self.offsets = np.zeros((size, 3), np.int64)
         self.seeds = np.zeros(size, np.uint64)
         self.steps = np.zeros(size, np.int64)
@@ -86,6 +151,9 @@ class Batch:
         self.sims: list[Simulation | None] = [None] * size
         self._tables = margolus.kernel_tables(table)
         self._agent_tables = bodies.agent_tables(table)
+        self._stale = np.zeros(size, np.bool_)  # slots stepped since their sim was brought up to date
+        self._all = np.ones(size, np.bool_)
+        self._held = np.zeros(size, np.bool_)  # slots that hold a Simulation
 
     def adopt(self, index: int, sim: Simulation) -> None:
         """Bind ``sim`` to slot ``index`` (its state moves into the batch's arrays)."""
@@ -98,7 +166,8 @@ class Batch:
         pairs = ((self.grids, w, "grid"), (self.stable, sim, "_stable"),
                  (self.dirty, sim, "_dirty"), (self.counts, sim, "_counts"),
                  (self.paths, sim, "_paths"), (self.ints, w.agents, "ints"),
-                 (self.carried, w.agents, "carried"), (self.tool, w.agents, "tool"))
+                 (self.carried, w.agents, "carried"), (self.tool, w.agents, "tool"),
+                 (self.consumed, w.ledger, "consumed"), (self.produced, w.ledger, "produced"))
         for stacked, owner, name in pairs:
             stacked[index] = getattr(owner, name)
             setattr(owner, name, stacked[index])  # a view: the Simulation works on the slot
@@ -107,34 +176,52 @@ class Batch:
         self.steps[index] = w.step
         self.blocks[index] = 0
         self.sims[index] = sim
+        self._held[index] = True
+        self._stale[index] = False
 
-    def step(self, active: np.ndarray | None = None) -> None:
+    def step(self, active: np.ndarray | None = None, sync: bool = True) -> None:
         """One step of every world, or of those with ``active[b]`` (a bool per slot); each
-        stepped slot must hold a Simulation."""
-        active = np.ones(self.size, np.bool_) if active is None else \
-            np.asarray(active, np.bool_)
+        stepped slot must hold a Simulation. Parallel over worlds, on the calling thread's
+        numba thread count.
+
+        With ``sync=False`` the worlds' step counters, partition offsets and block counts
+        (plain Python values of each World and Simulation) are left behind in the batch's
+        arrays until :meth:`sync`: the vector environment's step then costs no Python per
+        world. Everything else (grid, agents, ledger, tile caches) is a view of the batch and
+        is always current."""
+        active = self._all if active is None else np.asarray(active, np.bool_)
         if active.shape != (self.size,):
             msg = f"active needs one bool per slot ({self.size}), got shape {active.shape}"
             raise ValueError(msg)
-        empty = [b for b in range(self.size) if active[b] and self.sims[b] is None]
-        if empty:
+        if (active & ~self._held).any():
+            empty = [b for b in range(self.size) if active[b] and self.sims[b] is None]
             msg = f"batch slots {empty} hold no simulation: adopt one first"
             raise EditError(msg)
-        self.counts[...] = 0
-        a = self._agent_tables
-        step_batch(active, self.grids, self.offsets, self.seeds, self.steps, self.blocks, self._tables,
-                   self.stable, self.dirty, self.skip_settled, self.counts, self.paths,
-                   threads(), self.ints, self.carried, self.tool, a.free, a.solid, a.wall,
-                   a.agent_id, a.cos, a.sin)
-        t = self.table
-        for b, sim in enumerate(self.sims):
-            if not active[b]:
-                continue
+        a, t = self._agent_tables, self.table
+        step_batch(active, self.grids, self.offsets, self.seeds, self.steps, self.blocks,
+                   self._tables, self.stable, self.dirty, self.skip_settled, self.counts,
+                   self.paths, self.ints, self.carried, self.tool, a.free, a.solid, a.wall,
+                   a.agent_id, a.cos, a.sin, t.reaction_consumes, t.reaction_produces,
+                   self.consumed, self.produced)
+        self._stale |= active
+        if sync:
+            self.sync()
+
+    def sync(self) -> None:
+        """Bring every stepped world's step counter, offsets and block count up to date."""
+        for b in np.flatnonzero(self._stale):
+            sim = self.sims[b]
             w = sim.world
             w.step = int(self.steps[b])
             w.offsets = tuple(int(v) for v in self.offsets[b])
             sim._blocks_stepped += int(self.blocks[b])
-            if t.reactions:
-                w.ledger.record_reactions(self.counts[b].sum(axis=0), t.reaction_consumes,
-                                          t.reaction_produces)
-        self.blocks[...] = 0
+            self.blocks[b] = 0
+        self._stale[...] = False
+
+    def observe_voxels(self, k: int, out: np.ndarray) -> None:
+        """Agent 0's ``Simulation.observe_voxels(..., k)`` of every world into ``out`` (B, k,
+        k, k) uint8, in one call."""
+        if out.shape != (self.size, k, k, k) or out.dtype != np.uint8:
+            msg = f"out must be uint8 of shape {(self.size, k, k, k)}, got {out.dtype} {out.shape}"
+            raise ValueError(msg)
+        observe_batch(self.grids, self.ints, k, self.table.wall, out)

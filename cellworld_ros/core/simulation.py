@@ -46,8 +46,7 @@ class Simulation:
         self._paths = np.zeros((margolus.GROUPS, margolus.PATH_SLOTS), dtype=np.int64)
         self._blocks_stepped = 0  # every block of every partition stepped since the last reset
         self._known = frozenset(e.id for e in table.elements)
-        self._tables = margolus.kernel_tables(table)
-        self._agent_tables = bodies.agent_tables(table)
+        self._tables, self._agent_tables = _compiled(table)
         # edits never change bodies (None: the table has no agent element)
         self._protected = self._agent_tables.agent_id if self._agent_tables.agent_id >= 0 \
             else None
@@ -265,6 +264,20 @@ class Simulation:
 
     def state_hash(self) -> str:
         return state_hash(self.world)
+
+
+#: What the kernels read about each element table in use, by id(table) (the table itself is
+#: kept, so its id is not reused): compiled once, not for every Simulation (0.6 ms, which every
+#: environment reset paid). The arrays are read-only to the kernels.
+_COMPILED: dict[int, tuple[ElementTable, margolus.KernelTables, bodies.AgentTables]] = {}
+
+
+def _compiled(table: ElementTable) -> tuple[margolus.KernelTables, bodies.AgentTables]:
+    entry = _COMPILED.get(id(table))
+    if entry is None or entry[0] is not table:
+        entry = _COMPILED[id(table)] = (table, margolus.kernel_tables(table),
+                                        bodies.agent_tables(table))
+    return entry[1], entry[2]
 
 
 def _action_code(action: str | int) -> int:

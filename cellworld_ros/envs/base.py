@@ -30,6 +30,8 @@ from . import terrain
 
 #: What ``observations=`` may name; each is one key of the observation ``Dict``.
 OBSERVATIONS = ("rgb", "depth", "labels", "voxels", "state")
+#: Those the mounted camera renders.
+CAMERA_OBSERVATIONS = frozenset({"rgb", "depth", "labels"})
 #: The cheap pair: a step costs well under a millisecond of observation (no rendering).
 DEFAULT_OBSERVATIONS = ("voxels", "state")
 #: The agent's mounted camera: pixels (width, height) and horizontal field of view.
@@ -145,9 +147,31 @@ class CellworldEnv(gymnasium.Env):
     def _is_success(self, scores: np.ndarray) -> bool:
         raise NotImplementedError
 
+    def _batch_scores(self, envs: Sequence[CellworldEnv], batch, goals: np.ndarray,
+                      previous: np.ndarray) -> np.ndarray:
+        """Agent 0's :meth:`_scores` in every world of a vector (one agent per world, world b
+        in ``batch``'s slot b: :class:`~cellworld_ros.core.batch.Batch`), where ``goals[b]``
+        is world b's goal box and ``previous[b]`` its last score. Tasks replace this world by
+        world fallback with arrays over the batch; the numbers must be the same."""
+        scores = np.empty(len(envs), np.float64)
+        for b, env in enumerate(envs):
+            env._score = previous[b:b + 1].copy()  # the vector keeps the scores meanwhile
+            scores[b] = env._scores()[0]
+        return scores
+
+    def _batch_success(self, scores: np.ndarray) -> np.ndarray:
+        """:meth:`_is_success` of every world of a vector from its one agent's score."""
+        return np.array([self._is_success(scores[b:b + 1]) for b in range(scores.size)])
+
     # -- Gymnasium -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
+        self._start(seed, options)
+        return self.observe(self.names[0]), self.info(0)
+
+    def _start(self, seed: int | None, options: dict | None) -> None:
+        """:meth:`reset` without the observation and the info (the vector observes all its
+        worlds at once)."""
         super().reset(seed=seed)
         layout = self._generate()
         if len(layout.starts) != self.n_agents:
@@ -162,9 +186,9 @@ class CellworldEnv(gymnasium.Env):
         self.goal = layout.goal
         self._episode += 1
         self._steps = 0
+        self._score = np.zeros(self.n_agents)  # a task's scores may build on the last ones
         self._score = self._scores()
         self._success = False
-        return self.observe(self.names[0]), self.info(0)
 
     def step(self, action) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         rewards, terminated, truncated = self.advance([action])
@@ -216,16 +240,7 @@ class CellworldEnv(gymnasium.Env):
     def observe(self, name: str) -> dict[str, Any]:
         """The observation of agent ``name``: a dict with the keys of ``observations``."""
         self._need_reset()
-        obs: dict[str, Any] = {}
-        if {"rgb", "depth", "labels"} & set(self.observations):
-            frame = self._render(self._mounted_camera(name))
-            if "rgb" in self.observations:
-                obs["rgb"] = frame.rgb
-            if "depth" in self.observations:
-                # no hit (+inf) reads as the farthest depth the space allows
-                obs["depth"] = np.minimum(frame.depth, self._max_depth).astype(np.float32)
-            if "labels" in self.observations:
-                obs["labels"] = frame.labels
+        obs = self.observe_camera(name)
         if "voxels" in self.observations:
             obs["voxels"] = self.sim.observe_voxels(name, k=self.voxels_k)
         if "state" in self.observations:
@@ -238,6 +253,21 @@ class CellworldEnv(gymnasium.Env):
                             "carried": carried}
             if self.has_goal:
                 obs["state"]["goal"] = np.array([*self.goal[0], *self.goal[1]], dtype=np.int64)
+        return obs
+
+    def observe_camera(self, name: str) -> dict[str, Any]:
+        """The camera's part of :meth:`observe` (``rgb``, ``depth``, ``labels``, those
+        observed): empty without them."""
+        obs: dict[str, Any] = {}
+        if CAMERA_OBSERVATIONS & set(self.observations):
+            frame = self._render(self._mounted_camera(name))
+            if "rgb" in self.observations:
+                obs["rgb"] = frame.rgb
+            if "depth" in self.observations:
+                # no hit (+inf) reads as the farthest depth the space allows
+                obs["depth"] = np.minimum(frame.depth, self._max_depth).astype(np.float32)
+            if "labels" in self.observations:
+                obs["labels"] = frame.labels
         return obs
 
     def info(self, index: int) -> dict[str, Any]:

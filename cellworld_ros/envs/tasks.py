@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from .base import CellworldEnv, Layout
-from .terrain import FLOOR, column_heights, fill, floor, mound, pit, ring
+from ..core.kernels.agents import X, Z
+from .terrain import FLOOR, batch_column_heights, column_heights, fill, floor, mound, pit, ring
 
 
 class DigEnv(CellworldEnv):
@@ -40,6 +41,12 @@ class DigEnv(CellworldEnv):
 
     def _is_success(self, scores: np.ndarray) -> bool:
         return bool(scores.sum() >= self.SAND_PER_AGENT * self.n_agents)
+
+    def _batch_scores(self, envs, batch, goals, previous) -> np.ndarray:
+        return batch.carried[:, 0, self.table.id_of("sand")].astype(np.float64)
+
+    def _batch_success(self, scores: np.ndarray) -> np.ndarray:
+        return scores >= self.SAND_PER_AGENT
 
 
 class QuenchEnv(CellworldEnv):
@@ -82,6 +89,13 @@ class QuenchEnv(CellworldEnv):
     def _is_success(self, scores: np.ndarray) -> bool:
         return bool(scores[0] >= self.STONE)
 
+    def _batch_scores(self, envs, batch, goals, previous) -> np.ndarray:
+        # each world's ledger.produced is a view of the batch's row (Batch.adopt)
+        return batch.produced[:, self.table.id_of("stone")].astype(np.float64)
+
+    def _batch_success(self, scores: np.ndarray) -> np.ndarray:
+        return scores >= self.STONE
+
 
 class TunnelEnv(CellworldEnv):
     """A stone barrier 3 or 4 cells high (a body climbs 2: a jump, then a step-up) and 1 or 2
@@ -106,18 +120,25 @@ class TunnelEnv(CellworldEnv):
         gx = bx + thick + int(self.np_random.integers(1, 4))
         gy = int(np.clip(starts[0][1] + self.np_random.integers(-3, 2), 1, ny - 4))
         goal = ((gx, gy, FLOOR), (gx + 2, gy + 2, FLOOR + 2))
-        self._arrived = np.zeros(self.n_agents, dtype=bool)
         return Layout(grid, starts, goal)
 
     def _scores(self) -> np.ndarray:
+        # 1 from an agent's first arrival on: the last scores (zero at the reset) say who has
         lo, hi = np.array(self.goal[0]), np.array(self.goal[1])
-        for a, name in enumerate(self.names):
-            cell = np.array(self.sim.agent(name).cells[0])
-            self._arrived[a] |= bool(((cell >= lo) & (cell <= hi)).all())
-        return self._arrived.astype(float)
+        cells = np.array([self.sim.agent(name).cells[0] for name in self.names])
+        inside = ((cells >= lo) & (cells <= hi)).all(axis=1)
+        return np.maximum(self._score, inside.astype(float))
 
     def _is_success(self, scores: np.ndarray) -> bool:
-        return bool(self._arrived.all())
+        return bool((scores >= 1).all())
+
+    def _batch_scores(self, envs, batch, goals, previous) -> np.ndarray:
+        cells = batch.ints[:, 0, X:Z + 1]
+        inside = ((cells >= goals[:, 0]) & (cells <= goals[:, 1])).all(axis=1)
+        return np.maximum(previous, inside.astype(np.float64))
+
+    def _batch_success(self, scores: np.ndarray) -> np.ndarray:
+        return scores >= 1
 
 
 class BuildEnv(CellworldEnv):
@@ -157,6 +178,14 @@ class BuildEnv(CellworldEnv):
 
     def _is_success(self, scores: np.ndarray) -> bool:
         return bool(scores[0] >= self.HEIGHT * self.LENGTH)
+
+    def _batch_scores(self, envs, batch, goals, previous) -> np.ndarray:
+        heights = batch_column_heights(batch.grids, goals[:, 0, :2], goals[:, 1, :2],
+                                       self._solid, self.HEIGHT)
+        return heights.sum(axis=(1, 2)).astype(np.float64)
+
+    def _batch_success(self, scores: np.ndarray) -> np.ndarray:
+        return scores >= self.HEIGHT * self.LENGTH
 
 
 TASKS: dict[str, type[CellworldEnv]] = {

@@ -68,3 +68,19 @@ def column_heights(grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int],
     filled = solid[block]
     # the length of the run of solid cells from the ground: cumprod stops at the first gap
     return np.cumprod(filled, axis=2).sum(axis=2)
+
+
+def batch_column_heights(grids: np.ndarray, lo: np.ndarray, hi: np.ndarray, solid: np.ndarray,
+                         up_to: int) -> np.ndarray:
+    """:func:`column_heights` of every world ``b`` of ``grids`` (B, nx, ny, nz) over its own
+    columns ``lo[b]`` to ``hi[b]`` (B, 2), all boxes of one size inside the grid: (B, sx, sy)."""
+    size = hi - lo + 1
+    if (size != size[0]).any() or (lo < 0).any() or (hi >= np.array(grids.shape[1:3])).any():
+        msg = f"batch_column_heights needs boxes of one size inside the grid, got {lo} to {hi}"
+        raise ValueError(msg)
+    xs = lo[:, 0, None] + np.arange(size[0, 0])
+    ys = lo[:, 1, None] + np.arange(size[0, 1])
+    zs = np.arange(FLOOR, min(FLOOR + up_to, grids.shape[3]))
+    block = grids[np.arange(len(grids))[:, None, None, None], xs[:, :, None, None],
+                  ys[:, None, :, None], zs]
+    return np.cumprod(solid[block], axis=3).sum(axis=3)

@@ -12,20 +12,31 @@ Autoreset is Gymnasium's ``NextStep``: the step after a world terminated or trun
 ``s + i``, so a single environment reset with ``s + i`` and given the same actions (and
 ``reset()`` without a seed where the vector resets a world by itself) shows the same
 observations.
+
+Everything of a step is done over the batch's arrays, with no Python per world: the actions go
+straight into the agents' rows, the batch steps (in parallel over worlds, on the calling
+thread's numba thread count), the ``voxels`` of every world come from one call, ``state`` and
+the task's rewards from arrays (each task's ``_batch_scores``), the infos are built once per
+batch. Only the cameras (one frame per world) and the autoresets go world by world.
+:attr:`CellworldVectorEnv.envs` brings the single environments behind it up to date.
 """
 
 from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import gymnasium
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+from gymnasium.vector.utils import batch_space, create_empty_array
 
+from ..core import agents as bodies
 from ..core.batch import Batch
-from ..core.jit import threads_for
-from .base import CellworldEnv
+from ..core.kernels import agents as agent_kernel
+from .base import CAMERA_OBSERVATIONS, CellworldEnv
 from .tasks import TASKS, BuildEnv, DigEnv, QuenchEnv, TunnelEnv
+
+_TOOL_ACTIONS = (bodies.ACTIONS.index("dig"), bodies.ACTIONS.index("place"))
 
 
 class CellworldVectorEnv(VectorEnv):
@@ -43,8 +54,8 @@ class CellworldVectorEnv(VectorEnv):
         if kwargs.get("agents", 1) != 1:
             msg = f"the vector environment drives one agent per world, got agents={kwargs['agents']!r}"
             raise ValueError(msg)
-        self.envs = [self.env_class(**kwargs) for _ in range(num_envs)]
-        first = self.envs[0]
+        self._envs = [self.env_class(**kwargs) for _ in range(num_envs)]
+        first = self._first = self._envs[0]
         self.num_envs = num_envs
         self.render_mode = first.render_mode
         self.single_observation_space = first.observation_space
@@ -52,12 +63,45 @@ class CellworldVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.batch = Batch(num_envs, first.world_shape, first.table, agents=1)
-        self._cells = int(np.prod(first.world_shape))
         self._obs = create_empty_array(self.single_observation_space, num_envs)
+        self._camera = CAMERA_OBSERVATIONS & set(first.observations)
+        # per world: the episode's steps, the last score and success (the single envs' own
+        # _steps, _score and _success, written back to them by the envs property)
+        self._steps = np.zeros(num_envs, np.int64)
+        self._scores = np.zeros(num_envs, np.float64)
+        self._success = np.zeros(num_envs, np.bool_)
+        self._goals = np.zeros((num_envs, 2, 3), np.int64)
         self._rewards = np.zeros(num_envs, np.float64)
-        self._terminated = np.zeros(num_envs, np.bool_)
         self._truncated = np.zeros(num_envs, np.bool_)
         self._autoreset = np.zeros(num_envs, np.bool_)
+        # info["tool"] per world, said again only where it changed; whether it is said and
+        # whether that tool moved cells
+        self._tool_text = np.full(num_envs, None, dtype=object)
+        self._tool_known = np.zeros(num_envs, np.bool_)
+        self._tool_moved = np.zeros(num_envs, np.bool_)
+        self._everywhere = np.ones(num_envs, np.bool_)
+        self._names = {**first.table.names}
+        self._started = False
+
+    @property
+    def envs(self) -> list[CellworldEnv]:
+        """The single environment of each world, brought up to date with the batch (step
+        counters, scores): what a step of the vector leaves in arrays."""
+        self._sync()
+        # a caller may dig or place through them: say every tool afresh
+        for b in range(self.num_envs):
+            self._tool_text[b] = self._tool_summary(b)
+        rows = self.batch.ints[:, 0]
+        self._tool_known[...] = rows[:, agent_kernel.TOOL] != agent_kernel.TOOL_NONE
+        self._tool_moved[...] = rows[:, agent_kernel.TOOL_CELLS] > 0
+        return self._envs
+
+    def _sync(self) -> None:
+        self.batch.sync()
+        for b, env in enumerate(self._envs):
+            env._steps = int(self._steps[b])
+            env._score = self._scores[b:b + 1].copy()
+            env._success = bool(self._success[b])
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -70,14 +114,25 @@ class CellworldVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 msg = f"reset needs one seed per world ({self.num_envs}), got {len(seeds)}"
                 raise ValueError(msg)
-        observations, infos = [], {}
-        for i, (env, s) in enumerate(zip(self.envs, seeds)):
-            obs, info = env.reset(seed=s, options=options)
-            self.batch.adopt(i, env.sim)
-            observations.append(obs)
-            infos = self._add_info(infos, info, i)
+        for b, s in enumerate(seeds):
+            self._restart(b, s, options)
+        self._started = True
         self._autoreset[:] = False
-        return concatenate(self.single_observation_space, observations, self._obs), infos
+        self._observe()
+        return self._obs, self._infos()
+
+    def _restart(self, b: int, seed: int | None, options: dict | None = None) -> None:
+        """Reset world ``b`` (its single environment) and bind it to slot ``b``."""
+        env = self._envs[b]
+        env._start(seed, options)
+        self.batch.adopt(b, env.sim)
+        self._steps[b] = 0
+        self._scores[b] = env._score[0]
+        self._success[b] = False
+        if env.goal is not None:
+            self._goals[b] = env.goal
+        self._tool_text[b] = None
+        self._tool_known[b] = False
 
     def step(self, actions) -> tuple[dict[str, Any], np.ndarray, np.ndarray, np.ndarray,
                                      dict[str, Any]]:
@@ -85,32 +140,104 @@ class CellworldVectorEnv(VectorEnv):
         if actions.shape != (self.num_envs,):
             msg = f"step needs one action per world ({self.num_envs}), got shape {actions.shape}"
             raise ValueError(msg)
+        if not self._started:
+            msg = f"{self._first.task}: call reset() before step()"
+            raise gymnasium.error.ResetNeeded(msg)
         active = ~self._autoreset
-        for i in np.flatnonzero(active):
-            self.envs[i]._act([actions[i]])
-        with threads_for(self._cells):  # a small world: one thread (see base.advance)
-            self.batch.step(active)
-        observations, infos = [], {}
-        for i, env in enumerate(self.envs):
-            if active[i]:
-                rewards, terminated, truncated = env._stepped()
-                self._rewards[i] = rewards[0]
-                self._terminated[i], self._truncated[i] = terminated, truncated
-                obs, info = env.observe(env.names[0]), env.info(0)
-            else:  # NextStep: the world that ended last step starts again instead
-                obs, info = env.reset()
-                self.batch.adopt(i, env.sim)
-                self._rewards[i], self._terminated[i], self._truncated[i] = 0.0, False, False
-            observations.append(obs)
-            infos = self._add_info(infos, info, i)
-        self._autoreset = self._terminated | self._truncated
-        return (concatenate(self.single_observation_space, observations, self._obs),
-                self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), infos)
+        self._check(actions, active)
+        rows = self.batch.ints[:, 0]
+        # a world about to reset takes the action too: its reset replaces the row
+        rows[:, agent_kernel.ACTION] = actions
+        self.batch.step(active, sync=False)
+        self._steps += active
+        scores = self._first._batch_scores(self._envs, self.batch, self._goals, self._scores)
+        np.subtract(scores, self._scores, out=self._rewards)
+        self._scores = scores
+        self._success |= self._first._batch_success(scores)
+        self._truncated = ~self._success & (self._steps >= self._first.time_limit)
+        # the worlds whose last dig or place reads differently now: one that moved nothing
+        # after one that moved nothing reads the same (carried changes only by a tool)
+        moved = rows[:, agent_kernel.TOOL_CELLS] > 0
+        told = active & ((actions == _TOOL_ACTIONS[0]) | (actions == _TOOL_ACTIONS[1])) & (
+            moved | self._tool_moved | ~self._tool_known)
+        if told.any():
+            for b in np.flatnonzero(told):
+                self._tool_text[b] = self._tool_summary(b)
+            self._tool_moved[told] = moved[told]
+            self._tool_known |= told
+        # NextStep: a world that ended last step starts again instead (reward 0, no flags)
+        for b in np.flatnonzero(self._autoreset):
+            self._restart(b, None)
+            self._rewards[b] = 0.0
+            self._truncated[b] = False
+        terminated = self._success.copy()
+        self._autoreset = terminated | self._truncated
+        self._observe()
+        return self._obs, self._rewards.copy(), terminated, self._truncated.copy(), \
+            self._infos()
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode != "rgb_array":
             return None
-        return tuple(env.render() for env in self.envs)
+        self.batch.sync()  # the frame cache is keyed on the world's step
+        return tuple(env.render() for env in self._envs)
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _check(self, actions: np.ndarray, active: np.ndarray) -> None:
+        """The single env's refusal of the first bad action of an active world."""
+        n = self.single_action_space.n
+        if np.issubdtype(actions.dtype, np.integer):
+            bad = active & ((actions < 0) | (actions >= n))
+        else:
+            bad = active
+        if bad.any():
+            self._first._action_code(actions[np.flatnonzero(bad)[0]])  # raises, naming it
+
+    def _observe(self) -> None:
+        """Every world's observation into the preallocated batch of observations."""
+        obs, batch, first = self._obs, self.batch, self._first
+        if self._camera:
+            batch.sync()  # the renderer's frame cache is keyed on the world's step
+            name = first.names[0]
+            for b, env in enumerate(self._envs):
+                for key, value in env.observe_camera(name).items():
+                    obs[key][b] = value
+        if "voxels" in obs:
+            batch.observe_voxels(first.voxels_k, obs["voxels"])
+        if "state" in obs:
+            state, rows = obs["state"], batch.ints[:, 0]
+            k = agent_kernel
+            state["position"][...] = rows[:, k.X:k.Z + 1]
+            # core.agents.yaw_from_fixed, over the batch (the same float64 operations)
+            half = k.ONE // 2
+            turns = ((rows[:, k.YAW] + half) % k.ONE - half) / k.ONE
+            state["yaw"][:, 0] = turns * 2 * np.pi
+            state["carried"][...] = batch.carried[:, 0]
+            if "goal" in state:
+                state["goal"][...] = self._goals.reshape(self.num_envs, 6)
+
+    def _tool_summary(self, b: int) -> str | None:
+        tool = bodies.last_tool_of(self._envs[b].sim.world.agents, 0, self._names)
+        return None if tool is None else tool.summary()
+
+    def _infos(self) -> dict[str, Any]:
+        """The single envs' infos in Gymnasium's vector form (``_key``: which worlds have
+        ``key``), built from the arrays once for the batch."""
+        every = self._everywhere
+        carried = self.batch.carried[:, 0]
+        per_element: dict[str, np.ndarray] = {}
+        for e in np.flatnonzero(carried.any(axis=0)):
+            name = self._names[int(e)]
+            per_element[name] = carried[:, e].copy()
+            per_element[f"_{name}"] = carried[:, e] != 0
+        infos = {"success": self._success.copy(), "_success": every.copy(),
+                 "score": self._scores.copy(), "_score": every.copy(),
+                 "step": self._steps.copy(), "_step": every.copy(),
+                 "carried": per_element, "_carried": every.copy()}
+        told = self.batch.ints[:, 0, agent_kernel.TOOL] != agent_kernel.TOOL_NONE
+        if told.any():
+            infos["tool"], infos["_tool"] = self._tool_text.copy(), told
+        return infos
 
 
 class DigVectorEnv(CellworldVectorEnv):

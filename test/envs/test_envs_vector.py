@@ -59,11 +59,11 @@ def test_vector_env_matches_single_envs_world_by_world(task, observations):
     assert envs.observation_space == gymnasium.vector.utils.batch_space(
         envs.single_observation_space, WORLDS)
     obs, _ = envs.reset(seed=SEED)
-    worlds = envs.unwrapped.envs
     resets = 0
     for t in range(STEPS + 1):
         if t:
             obs, rewards, terminated, truncated, infos = envs.step(actions[t - 1])
+        worlds = envs.unwrapped.envs  # brought up to date with the batch (step counters)
         for i, run in enumerate(expected):
             single, reward, term, trunc, digest = run[t]
             where = f"{task}, world {i}, step {t}"
