@@ -7,7 +7,9 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
+from scripted import BuildPolicy, DigPolicy, QuenchPolicy, TunnelPolicy
 
+from cellworld_ros.core import set_threads
 from cellworld_ros.envs import TASKS, env_id  # the import registers the tasks
 
 SEED = 3
@@ -15,27 +17,73 @@ WORLDS = 3
 STEPS = 14
 #: Short episodes, so that every world is reset by the vector (twice) within STEPS.
 TIME_LIMIT = 5
+POLICIES = {"Dig": DigPolicy, "Quench": QuenchPolicy, "Tunnel": TunnelPolicy,
+            "Build": BuildPolicy}
+#: Scripted episodes: long enough to score (and mostly succeed), short enough to end in the run.
+SCRIPTED_LIMIT = 60
+SCRIPTED_STEPS = 90
+NOISE = 0.3
 
 
 def _single_runs(task: str, actions: np.ndarray, **kwargs) -> list[list[tuple]]:
-    """Per world, per step: (observation, reward, terminated, truncated, state hash), stepped
+    """Per world, per step: (observation, reward, terminated, truncated, state hash, info), stepped
     one environment at a time, reset by hand where NextStep resets."""
     runs = []
     for i in range(actions.shape[1]):
         env = gymnasium.make(env_id(task), time_limit=TIME_LIMIT, **kwargs).unwrapped
-        obs, _ = env.reset(seed=SEED + i)
-        run = [(obs, 0.0, False, False, env.sim.state_hash())]
+        obs, info = env.reset(seed=SEED + i)
+        run = [(obs, 0.0, False, False, env.sim.state_hash(), info)]
         done = False
         for t in range(actions.shape[0]):
             if done:
-                obs, _ = env.reset()
+                obs, info = env.reset()
                 reward, terminated, truncated = 0.0, False, False
             else:
-                obs, reward, terminated, truncated, _ = env.step(int(actions[t, i]))
+                obs, reward, terminated, truncated, info = env.step(int(actions[t, i]))
             done = terminated or truncated
-            run.append((obs, reward, terminated, truncated, env.sim.state_hash()))
+            run.append((obs, reward, terminated, truncated, env.sim.state_hash(), info))
         runs.append(run)
     return runs
+
+
+def _scripted_runs(task: str, worlds: int, steps: int) -> tuple[np.ndarray, list[list[tuple]]]:
+    """Single environments driven by the task's scripted policy (a fresh one per episode; a
+    share NOISE of random actions), reset
+    where NextStep resets: the actions (steps, worlds) and per world, per step, (observation,
+    reward, terminated, truncated, state hash, info)."""
+    actions = np.zeros((steps, worlds), np.int64)
+    runs = []
+    for i in range(worlds):
+        env = gymnasium.make(env_id(task), time_limit=SCRIPTED_LIMIT).unwrapped
+        obs, info = env.reset(seed=SEED + i)
+        policy = POLICIES[task](SEED + i)
+        noise = np.random.default_rng(SEED + i)
+        run = [(obs, 0.0, False, False, env.sim.state_hash(), info)]
+        done = False
+        for t in range(steps):
+            if done:
+                obs, info = env.reset()
+                policy = POLICIES[task](SEED + i + t)
+                reward, terminated, truncated = 0.0, False, False
+            else:
+                # a random action now and then: digs and places that move nothing after ones
+                # that moved cells (the infos' tool summaries), backing off, failing
+                actions[t, i] = policy(obs) if noise.random() > NOISE else noise.integers(10)
+                obs, reward, terminated, truncated, info = env.step(int(actions[t, i]))
+            done = terminated or truncated
+            run.append((obs, reward, terminated, truncated, env.sim.state_hash(), info))
+        runs.append(run)
+    return actions, runs
+
+
+def _assert_infos_equal(got: dict, want: dict, where: str) -> None:
+    assert set(got) == set(want), f"{where}: info keys {sorted(got)} != {sorted(want)}"
+    for key, value in want.items():
+        if isinstance(value, dict):
+            _assert_infos_equal(got[key], value, f"{where}: {key}")
+        else:
+            assert got[key].dtype == value.dtype, f"{where}: {key}"
+            np.testing.assert_array_equal(got[key], value, err_msg=f"{where}: {key}")
 
 
 def _assert_obs_equal(batch: dict, i: int, single: dict, where: str) -> None:
@@ -58,22 +106,62 @@ def test_vector_env_matches_single_envs_world_by_world(task, observations):
     assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert envs.observation_space == gymnasium.vector.utils.batch_space(
         envs.single_observation_space, WORLDS)
-    obs, _ = envs.reset(seed=SEED)
+    obs, infos = envs.reset(seed=SEED)
     resets = 0
     for t in range(STEPS + 1):
         if t:
             obs, rewards, terminated, truncated, infos = envs.step(actions[t - 1])
-        worlds = envs.unwrapped.envs  # brought up to date with the batch (step counters)
+        want: dict = {}
         for i, run in enumerate(expected):
-            single, reward, term, trunc, digest = run[t]
+            single, reward, term, trunc, digest, info = run[t]
             where = f"{task}, world {i}, step {t}"
             _assert_obs_equal(obs, i, single, where)
+            want = envs.unwrapped._add_info(want, info, i)
+        # the infos first: the envs property below says every tool afresh
+        _assert_infos_equal(infos, want, f"{task}, step {t}")
+        worlds = envs.unwrapped.envs  # brought up to date with the batch (step counters)
+        for i, run in enumerate(expected):
+            single, reward, term, trunc, digest, info = run[t]
+            where = f"{task}, world {i}, step {t}"
             assert worlds[i].sim.state_hash() == digest, where
             assert worlds[i].sim.balanced(), where
             if t:
                 assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc), where
                 resets += bool(run[t - 1][2] or run[t - 1][3])  # world i reset at step t
     assert resets >= WORLDS  # the comparison ran past a reset in every world
+    envs.close()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_vector_env_scores_every_task_as_single_envs_do_on_two_threads(task):
+    """Each task's scores over the batch (_batch_scores, _batch_success) against its single
+    envs' own, with scripted play that scores, succeeds and ends; the infos against Gymnasium's
+    merge of the single envs' infos; the batch stepped on two threads."""
+    actions, expected = _scripted_runs(task, WORLDS, SCRIPTED_STEPS)
+    set_threads(2)  # the conftest's one thread comes back after the test
+    envs = gymnasium.make_vec(env_id(task), num_envs=WORLDS,
+                              vectorization_mode="vector_entry_point",
+                              time_limit=SCRIPTED_LIMIT)
+    vector = envs.unwrapped
+    obs, infos = envs.reset(seed=SEED)
+    scored = ended = 0
+    for t in range(SCRIPTED_STEPS + 1):
+        if t:
+            obs, rewards, terminated, truncated, infos = envs.step(actions[t - 1])
+        want: dict = {}
+        for i, run in enumerate(expected):
+            single, reward, term, trunc, digest, info = run[t]
+            where = f"{task}, world {i}, step {t}"
+            _assert_obs_equal(obs, i, single, where)
+            want = vector._add_info(want, info, i)
+            if t:
+                assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc), where
+                scored += reward != 0
+                ended += term or trunc
+        _assert_infos_equal(infos, want, f"{task}, step {t}")
+    for i, run in enumerate(expected):
+        assert vector.envs[i].sim.state_hash() == run[-1][4], f"{task}, world {i}"
+    assert scored and ended, f"{task}: the play scored {scored} times and ended {ended}"
     envs.close()
 
 
