@@ -185,6 +185,7 @@ class LiveView:
         self._time_last: int | None = None
         self._time_sent_at = 0.0
         self._frames: dict[str, FrameTransform] = {}  # by child frame: cameras', agents'
+        self._frame_of: dict[str, str] = {}  # the child frame each pose topic moves
         self.voxels = VoxelGridChannel(node.resolve_topic_name(VOXEL_TOPIC), context=self.context)
         self.frames = FrameTransformsChannel(node.resolve_topic_name(FRAMES_TOPIC),
                                              context=self.context)
@@ -245,7 +246,7 @@ class LiveView:
         for publisher in self.node.publishers:
             if publisher.topic_name not in NOT_MIRRORED:
                 self._mirror(publisher.topic_name, publisher.msg_type)
-        outputs.add_listener(self._published, self._audience)
+        outputs.add_listener(self._published, self._audience, self._removed)
 
     def _audience(self, topic: str) -> int:
         """1 where a client subscribes to ``topic``'s channel (the node then renders for it)."""
@@ -292,10 +293,10 @@ class LiveView:
             self._restart_resends(mirror.channel.id())
         camera = CAMERA_POSE.search(topic) if msg_type is PoseStamped else None
         if camera:
-            self._frame_moved(f"{camera['name']}_optical_frame", message.header,
+            self._frame_moved(topic, f"{camera['name']}_optical_frame", message.header,
                               message.pose)
         elif msg_type is Odometry and AGENT_ODOM.search(topic):
-            self._frame_moved(message.child_frame_id, message.header, message.pose.pose)
+            self._frame_moved(topic, message.child_frame_id, message.header, message.pose.pose)
         if topic == self._points_topic:
             self._publish_voxels()
             self._restart_resends(self.voxels.id())
@@ -399,9 +400,25 @@ class LiveView:
     def _send_voxels_to(self, client_id: int | None) -> None:
         self._background(lambda: self._publish_voxels(sink_id=client_id))
 
-    def _frame_moved(self, child: str, header, pose) -> None:
-        """A camera's optical frame or an agent's base_link moved to ``pose`` (a
-        geometry_msgs Pose in ``header.frame_id``)."""
+    def _removed(self, topic: str) -> None:
+        """Outputs' ``removed``: the node no longer publishes ``topic`` (a removed agent's
+        odometry and state): its channel goes, and so does the frame it moved, so that no
+        client that comes later is sent a frame of an agent that is gone."""
+        with self._lock:
+            mirror = self._by_topic.pop(topic, None)
+            if mirror is not None:
+                self._mirrors.pop(mirror.channel.id(), None)
+                self._resends.pop(mirror.channel.id(), None)
+            child = self._frame_of.pop(topic, None)
+            if child is not None:
+                self._frames.pop(child, None)
+        if mirror is not None:
+            mirror.channel.close()
+
+    def _frame_moved(self, topic: str, child: str, header, pose) -> None:
+        """A camera's optical frame or an agent's base_link (moved by ``topic``) moved to
+        ``pose`` (a geometry_msgs Pose in ``header.frame_id``)."""
+        self._frame_of[topic] = child
         p, q = pose.position, pose.orientation
         stamp = header.stamp
         self._frames[child] = FrameTransform(

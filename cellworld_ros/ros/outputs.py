@@ -19,6 +19,8 @@ from . import serialized
 Listener = Callable[[str, type, object], None]
 #: ``audience(topic)``: how many subscribers a mirror has for ``topic`` (outside ROS).
 Audience = Callable[[str], int]
+#: ``removed(topic)``: the node no longer publishes ``topic`` (an agent's, once it is removed).
+Removed = Callable[[str], None]
 
 
 class Outputs:
@@ -29,6 +31,7 @@ class Outputs:
         self._counts: dict[str, int] = {}
         self._listeners: list[Listener] = []
         self._audiences: list[Audience] = []
+        self._removals: list[Removed] = []
         self._lock = threading.Lock()  # views publish from their own thread
 
     def add(self, key: str, msg_type: type, topic: str, qos, **kwargs):
@@ -50,20 +53,28 @@ class Outputs:
         return publisher
 
     def remove(self, key: str) -> None:
+        """Destroy the publisher ``key``; the listeners' ``removed`` hear of its topic."""
         publisher = self._publishers.pop(key, None)
         if publisher is not None:
             self._types.pop(key)
+            topic = publisher.topic_name
             self._node.destroy_publisher(publisher)
+            for removed in self._removals:
+                removed(topic)
 
     def publisher(self, key: str):
         return self._publishers[key]
 
-    def add_listener(self, listener: Listener, audience: Audience | None = None) -> None:
+    def add_listener(self, listener: Listener, audience: Audience | None = None,
+                     removed: Removed | None = None) -> None:
         """``listener`` sees every message; ``audience`` says whom it has for a topic, so that
-        what is built only while watched (camera images) is built for them too."""
+        what is built only while watched (camera images) is built for them too; ``removed``
+        hears of every topic whose publisher is removed."""
         self._listeners.append(listener)
         if audience is not None:
             self._audiences.append(audience)
+        if removed is not None:
+            self._removals.append(removed)
 
     def publish(self, key: str, message) -> None:
         """Publish a message, or a serialized one (bytes or a uint8 buffer), on ``key``."""
