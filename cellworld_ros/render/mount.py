@@ -1,10 +1,16 @@
-"""Cameras mounted on agents: a camera's pose from its agent's pose (numpy only).
+"""Cameras mounted on agents: a camera's pose from its agent's pose.
 
 By default the optical centre sits just outside the middle of the top cell's front face, so
 the body never fills the view, and looks along the agent's yaw, level. An offset is a pose in
 the body frame ``<agent>/base_link`` (origin at the centre of the body's bottom face, x along
 yaw, y left, z up): its position places the optical centre, and its orientation turns the
 level, forward-looking camera (for example a pitch down).
+
+What a pose takes from the heading (the body frame's turn of the offset, the orientation) is
+kept per heading, size and offset: a body's heading takes few values (an environment turns it
+by quarters), and the cached values are the very numbers the full computation gives, so a
+cached pose is bit for bit the computed one. :func:`mounted_poses` gives the poses of many
+agents straight from their integer rows (``core.kernels.agents`` columns).
 """
 
 from __future__ import annotations
@@ -13,7 +19,10 @@ import math
 
 import numpy as np
 
-from .camera import Pose, normalised_quaternion, quaternion_from_rotation, rotation_from_quaternion
+from ..core.agents import yaw_from_fixed
+from ..core.kernels import agents as kernel
+from .camera import (Pose, _finite, normalised_quaternion, quaternion_from_rotation,
+                     rotation_from_quaternion)
 
 #: How far in front of the face the default optical centre sits, in cells: outside the body,
 #: well inside the next cell.
@@ -21,16 +30,8 @@ FACE_CLEARANCE = 0.01
 #: The optical frame (x right, y down, z forward) of a level camera looking along body +x,
 #: in the body frame (x forward, y left, z up).
 _LEVEL_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-
-
-def base_link(lo_cell, size, yaw: float, voxel_size: float, origin) -> tuple[np.ndarray, np.ndarray]:
-    """The body frame: its origin (metres, the centre of the bottom face) and rotation."""
-    lo = np.asarray(lo_cell, np.float64)
-    size = np.asarray(size, np.float64)
-    centre = np.asarray(origin, np.float64) + voxel_size * np.array(
-        [lo[0] + size[0] / 2, lo[1] + size[1] / 2, lo[2]])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return centre, np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+#: The face a body looks out of, per ``front_quadrant`` (as ``AgentState.front``).
+_FRONTS = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 
 def default_offset(size, front: tuple[int, int], yaw: float) -> np.ndarray:
@@ -43,17 +44,77 @@ def default_offset(size, front: tuple[int, int], yaw: float) -> np.ndarray:
     return np.array([body_xy[0], body_xy[1], size[2] - 0.5])
 
 
+def _centre(lo_cell, size, voxel_size: float, origin) -> np.ndarray:
+    """The centre of the body's bottom face, metres (rows of cells: any leading shape)."""
+    lo = np.asarray(lo_cell, np.float64)
+    size = np.asarray(size, np.float64)
+    return np.asarray(origin, np.float64) + voxel_size * np.stack(
+        [lo[..., 0] + size[..., 0] / 2, lo[..., 1] + size[..., 1] / 2, lo[..., 2]], axis=-1)
+
+
+def base_link(lo_cell, size, yaw: float, voxel_size: float, origin) -> tuple[np.ndarray, np.ndarray]:
+    """The body frame: its origin (metres, the centre of the bottom face) and rotation."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (_centre(lo_cell, size, voxel_size, origin),
+            np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+
+
+#: (yaw, size, front, voxel size, offsets) -> (the offset turned into the world, the pose's
+#: orientation, its rotation matrix); see the module's doc.
+_MOUNTS: dict = {}
+_MOUNTS_KEPT = 4096
+
+
+def _mount(yaw: float, size, front, voxel_size: float, offset_position, offset_orientation
+           ) -> tuple[np.ndarray, tuple[float, float, float, float], np.ndarray]:
+    key = (yaw, tuple(size), tuple(front), voxel_size,
+           None if offset_position is None else tuple(np.ravel(offset_position)),
+           None if offset_orientation is None else tuple(np.ravel(offset_orientation)))
+    made = _MOUNTS.get(key)
+    if made is None:
+        c, s = math.cos(yaw), math.sin(yaw)
+        body = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        if offset_position is None:
+            offset = default_offset(size, front, yaw) * voxel_size
+        else:
+            offset = np.asarray(offset_position, np.float64).reshape(3)
+        turn = np.eye(3) if offset_orientation is None else rotation_from_quaternion(
+            normalised_quaternion(offset_orientation))
+        rotation = body @ turn @ _LEVEL_OPTICAL
+        pose = Pose.of(np.zeros(3), quaternion_from_rotation(rotation))
+        if len(_MOUNTS) >= _MOUNTS_KEPT:
+            _MOUNTS.clear()
+        made = _MOUNTS[key] = (body @ offset, pose.orientation, pose.rotation())
+    return made
+
+
 def mounted_pose(state, voxel_size: float, origin, offset_position=None,
                  offset_orientation=None) -> Pose:
     """The optical frame of a camera on the agent ``state`` (an ``AgentState``):
     ``offset_position`` (metres, body frame) replaces the default mount point, and
     ``offset_orientation`` (x, y, z, w in the body frame) turns the level, forward camera."""
-    centre, body = base_link(state.cells[0], state.size, state.yaw, voxel_size, origin)
-    if offset_position is None:
-        offset = default_offset(state.size, state.front, state.yaw) * voxel_size
-    else:
-        offset = np.asarray(offset_position, np.float64).reshape(3)
-    turn = np.eye(3) if offset_orientation is None else rotation_from_quaternion(
-        normalised_quaternion(offset_orientation))
-    rotation = body @ turn @ _LEVEL_OPTICAL
-    return Pose.of(centre + body @ offset, quaternion_from_rotation(rotation))
+    turned, orientation, _ = _mount(state.yaw, state.size, state.front, float(voxel_size),
+                                    offset_position, offset_orientation)
+    position = _centre(state.cells[0], state.size, voxel_size, origin) + turned
+    return Pose(tuple(float(v) for v in _finite(position, 3, "position")), orientation)
+
+
+def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarray, np.ndarray]:
+    """The default-mount cameras of many agents from their rows (B x ``COLUMNS`` int64, as
+    ``core.kernels.agents`` lays them out): positions (B x 3, metres) and rotations (B x 3 x 3,
+    the optical axes' world directions as columns), bit for bit those of
+    :func:`mounted_pose` of each agent's state and its ``Pose.rotation()``."""
+    rows = np.asarray(rows)
+    if rows.ndim != 2 or rows.shape[1] != kernel.COLUMNS:
+        msg = f"rows must be B x {kernel.COLUMNS} agent rows, got shape {rows.shape}"
+        raise ValueError(msg)
+    voxel = float(voxel_size)
+    size = rows[:, kernel.W:kernel.H + 1]
+    positions = _centre(rows[:, kernel.X:kernel.Z + 1], size, voxel, origin)
+    rotations = np.empty((rows.shape[0], 3, 3))
+    for b, (fixed, w, d, h) in enumerate(zip(rows[:, kernel.YAW].tolist(), *size.T.tolist())):
+        front = _FRONTS[kernel.front_quadrant(fixed)]
+        turned, _, rotations[b] = _mount(yaw_from_fixed(fixed), (w, d, h), front, voxel, None,
+                                         None)
+        positions[b] += turned
+    return positions, rotations

@@ -11,6 +11,15 @@ light, gives the face's shadow; it is remembered per face (a byte per cell) unti
 changes. A change of the world costs one serial pass over the grid (the block occupancy) and
 two over the blocks (the distances), nothing more.
 
+What a frame derives from the grid (the distances, the box of matter, the shadow bytes) is kept
+per world: under the same version it is used again; a small world (at most
+``COMPARE_MAX_CELLS`` cells) also keeps a copy of its grid, so that a new version whose grid did
+not change (a task world's step often changes nothing) keeps them too, and keeps its last frame
+where the camera did not move either. Everything kept is what the same grid would give again,
+so a frame is bit for bit the frame of a renderer that keeps nothing. :class:`BatchRenderer`
+renders B worlds of one shape, one camera each, in one call; :class:`TraversalRenderer` is the
+batch of one.
+
 Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TILE``, and each
 tile's frustum (a box of directions holding all its rays) is first marched through the same
 cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
@@ -30,6 +39,7 @@ import numpy as np
 from numba import prange
 
 from ..core.jit import jit, jit_inline, jit_parallel
+from .camera import Intrinsics
 from .scene import Frame
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
 
@@ -96,12 +106,9 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
 def matter_box(coarse: np.ndarray, shift: int, shape) -> np.ndarray:
     """(lo x y z, hi x y z) in cells: the box of the blocks holding matter (skip distance 0),
     empty (lo = hi = 0) where there is none."""
-    full = np.nonzero(coarse == 0)
-    if full[0].size == 0:
-        return np.zeros(6, np.int64)
-    lo = [int(a.min()) << shift for a in full]
-    hi = [min(int(a.max()) + 1 << shift, n) for a, n in zip(full, shape)]
-    return np.array(lo + hi, np.int64)
+    box = np.zeros(6, np.int64)
+    _box_of(coarse, shift, tuple(int(n) for n in shape), box)
+    return box
 
 
 @jit_inline
@@ -341,42 +348,109 @@ def _tile_start(coarse, shift, box, p, c, e):
     return safe
 
 
-@jit_parallel
-def _render(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
-            background, order, rgb, depth, labels) -> None:
+@jit_inline
+def _render_band(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
+                 background, band, rgb, depth, labels) -> None:
+    """The pixels of one band of tiles (rows ``band * TILE`` on) of one world's frame."""
     h, w = depth.shape
     px, py, pz = cam[0], cam[1], cam[2]
-    for band in prange(order.size):
-        v0 = order[band] * TILE
-        v1 = min(v0 + TILE, h)
-        for u0 in range(0, w, TILE):
-            u1 = min(u0 + TILE, w)
-            # the tile's directions: a centre and half-widths per world axis
-            ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
-            hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
-            centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
-                      rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
-                      rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
-            half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
-                    abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
-                    abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
-            t_start = _tile_start(coarse, shift, box, cam, centre, half)
-            for v in range(v0, v1):
-                oy = (v - cy) / f
-                for u in range(u0, u1):
-                    ox = (u - cx) / f
-                    # world direction (optical z = 1 metre), in cells per metre
-                    dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
-                    dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
-                    dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-                    t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy,
-                                                  dz, t_start)
-                    labels[v, u] = e
-                    depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
-                    lit = False
-                    if e != 0 and normal != 0:
-                        lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
-                    shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+    v0 = band * TILE
+    v1 = min(v0 + TILE, h)
+    for u0 in range(0, w, TILE):
+        u1 = min(u0 + TILE, w)
+        # the tile's directions: a centre and half-widths per world axis
+        ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
+        hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
+        centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
+                  rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
+                  rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
+        half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
+                abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
+                abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
+        t_start = _tile_start(coarse, shift, box, cam, centre, half)
+        for v in range(v0, v1):
+            oy = (v - cy) / f
+            for u in range(u0, u1):
+                ox = (u - cx) / f
+                # world direction (optical z = 1 metre), in cells per metre
+                dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
+                dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
+                dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
+                t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz,
+                                              t_start)
+                labels[v, u] = e
+                depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
+                lit = False
+                if e != 0 and normal != 0:
+                    lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
+                shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+
+
+@jit_parallel
+def _render(grids, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, light, colors,
+            table, background, order, rgb, depth, labels) -> None:
+    """The frames of the worlds ``b`` with ``todo[b]`` (all arrays stacked on a first axis of
+    B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world metres to cells): the
+    bands of tiles of every world share out over the threads, world after world."""
+    bands = order.size
+    for job in prange(grids.shape[0] * bands):
+        b = job // bands
+        if todo[b]:
+            _render_band(grids[b], coarse[b], shift, boxes[b], shadows[b], cams[b], rots[b], f,
+                         cx, cy, light, colors, table, background, order[job % bands], rgb[b],
+                         depth[b], labels[b])
+
+
+#: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
+#: grid is the one they were derived from), compare the grid with the copy kept, or derive anew.
+KEEP, COMPARE, DERIVE = 0, 1, 2
+
+
+@jit
+def _same(a, b) -> bool:
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            for k in range(a.shape[2]):
+                if a[i, j, k] != b[i, j, k]:
+                    return False
+    return True
+
+
+@jit
+def _box_of(coarse, shift, shape, box) -> None:
+    """``box`` := :func:`matter_box` of ``coarse`` (without numpy's nonzero and its arrays)."""
+    lo = [coarse.shape[0], coarse.shape[1], coarse.shape[2]]
+    hi = [-1, -1, -1]
+    for b in range(coarse.shape[0]):
+        for c in range(coarse.shape[1]):
+            for d in range(coarse.shape[2]):
+                if coarse[b, c, d] == 0:
+                    lo[0], lo[1], lo[2] = min(lo[0], b), min(lo[1], c), min(lo[2], d)
+                    hi[0], hi[1], hi[2] = max(hi[0], b), max(hi[1], c), max(hi[2], d)
+    if hi[0] < 0:
+        box[:] = 0
+        return
+    for a in range(3):
+        box[a] = lo[a] << shift
+        box[a + 3] = min((hi[a] + 1) << shift, shape[a])
+
+
+@jit_parallel
+def _prepare(grids, copies, coarse, shift, boxes, shadows, check, changed) -> None:
+    """Bring each world's derived data (skip field, box of matter, shadow bytes) up to date
+    with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE); ``copies[b]`` (COMPARE only)
+    is the grid they were derived from. ``changed[b]``: they were derived anew."""
+    for b in prange(grids.shape[0]):
+        grid = grids[b]
+        if check[b] == KEEP or (check[b] == COMPARE and _same(grid, copies[b])):
+            changed[b] = False
+            continue
+        changed[b] = True
+        if check[b] == COMPARE:
+            copies[b][:] = grid
+        _skip_field(grid, shift, coarse[b])
+        _box_of(coarse[b], shift, grid.shape, boxes[b])
+        shadows[b][:] = 0
 
 
 def spread_rows(h: int) -> np.ndarray:
@@ -391,43 +465,164 @@ def spread_rows(h: int) -> np.ndarray:
     return reversed_[reversed_ < h].astype(np.int64)
 
 
-class TraversalRenderer:
-    """Voxel traversal on the grid; keeps the coarse grid of the last world version seen."""
+#: Worlds of at most this many cells keep a copy of the grid their derived data came from, so
+#: that a grid that did not change is seen without a version (a task world changes version
+#: every step, often not its content); comparing costs about a cell's worth of a frame.
+COMPARE_MAX_CELLS = 1 << 18
+
+
+class BatchRenderer:
+    """The frames of B worlds of one shape, one camera each, in one call (parallel over the
+    worlds' bands of tiles). Keeps, per world, what a frame derives from the grid (skip field,
+    box of matter, shadow bytes) and, for small worlds, a copy of the grid and the last frame:
+    a world whose grid did not change keeps its derived data, and one whose camera did not move
+    either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
+    bit for bit. Like the renderers, for one thread."""
 
     name = "traversal"
 
     def __init__(self) -> None:
-        self._version: object = None
-        self._coarse: np.ndarray | None = None
-        self._box = np.zeros(6, np.int64)  # cells holding matter: lo x y z, hi x y z
-        self._shadows: np.ndarray | None = None  # per cell and face: shadow known, lit
         self._table = shade_table()
         self._rows = np.zeros(0, np.int64)
+        self._shape: tuple[int, ...] | None = None  # (B, nx, ny, nz) of the data held
+
+    def _allocate(self, shape: tuple[int, ...]) -> None:
+        count, cells = shape[0], shape[1:]
+        block = 1 << COARSE_SHIFT
+        self._compare = int(np.prod(cells)) <= COMPARE_MAX_CELLS
+        self._copies = np.zeros(shape if self._compare else (count, 1, 1, 1), np.uint8)
+        self._coarse = np.zeros((count, *(-(-n // block) for n in cells)), np.uint8)
+        self._boxes = np.zeros((count, 6), np.int64)
+        self._shadows = np.zeros(shape, np.uint8)
+        self._changed = np.zeros(count, np.bool_)
+        self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
+        self._frames = None  # (rgb, depth, labels) of the last frames, where kept
+        self._seen = None  # what they were rendered from: cams, rots, intrinsics, colours
+        self._shape = shape
 
     def _order(self, h: int) -> np.ndarray:
         if self._rows.size != h:
             self._rows = spread_rows(h)
         return self._rows
 
+    def render(self, grids: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+               intrinsics: Intrinsics, origin, voxel_size: float, colors: np.ndarray,
+               rgb: np.ndarray | None = None, depth: np.ndarray | None = None,
+               labels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rgb (B, H, W, 3) uint8, depth (B, H, W) float32, labels (B, H, W) uint8) of the
+        worlds ``grids`` (B, nx, ny, nz), seen from ``positions`` (B, 3, metres) with
+        ``rotations`` (B, 3, 3: the optical axes' world directions as columns). Output arrays
+        given are written in place."""
+        grids = np.asarray(grids)
+        if grids.ndim != 4 or grids.dtype != np.uint8:
+            msg = f"grids must be a (B, nx, ny, nz) uint8 array, got {grids.dtype} {grids.shape}"
+            raise ValueError(msg)
+        count = grids.shape[0]
+        positions = np.asarray(positions, np.float64)
+        rotations = np.asarray(rotations, np.float64)
+        if positions.shape != (count, 3) or rotations.shape != (count, 3, 3):
+            msg = (f"need one camera per world ({count}): positions (B, 3) and rotations "
+                   f"(B, 3, 3), got {positions.shape} and {rotations.shape}")
+            raise ValueError(msg)
+        voxel = float(voxel_size)
+        origin = np.asarray(origin, np.float64)
+        cams = (positions - origin) / voxel
+        rots = rotations / voxel  # world metres -> cells
+        check = np.full(count, COMPARE, np.int8)
+        return self._render_cells(grids, cams, rots, check, intrinsics, colors, rgb, depth,
+                                  labels)
+
+    def _render_cells(self, grids, cams, rots, check, intrinsics, colors, rgb=None, depth=None,
+                      labels=None):
+        """:meth:`render` with cameras in cells; ``check[b]`` as :func:`_prepare` takes it
+        (COMPARE where the data are not held becomes DERIVE)."""
+        if self._shape != grids.shape:
+            self._allocate(grids.shape)
+        if not self._compare:
+            check[check == COMPARE] = DERIVE
+        check[~self._known] = DERIVE
+        _prepare(grids, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._shadows,
+                 check, self._changed)
+        self._known[:] = True
+        k = intrinsics
+        count = grids.shape[0]
+        colors = np.ascontiguousarray(colors, np.float32)
+        if self._compare:
+            # the last frames, kept: a world whose grid and camera did not change keeps its own
+            seen = self._seen
+            todo = self._changed.copy()
+            if (seen is None or seen[2] != k or seen[3].shape != colors.shape
+                    or not np.array_equal(seen[3], colors)):
+                todo[:] = True
+                self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
+                                np.empty((count, k.height, k.width), np.float32),
+                                np.empty((count, k.height, k.width), np.uint8))
+            else:
+                todo |= (seen[0] != cams).any(axis=1) | (seen[1] != rots).any(axis=(1, 2))
+            self._seen = (cams.copy(), rots.copy(), k, colors.copy())
+            out = self._frames
+        else:
+            todo = np.ones(count, np.bool_)
+            out = (_or_new(rgb, (count, k.height, k.width, 3), np.uint8),
+                   _or_new(depth, (count, k.height, k.width), np.float32),
+                   _or_new(labels, (count, k.height, k.width), np.uint8))
+        if todo.any():
+            _render(grids, self._coarse, COARSE_SHIFT, self._boxes, self._shadows, cams, rots,
+                    todo, k.f, k.cx, k.cy, LIGHT, colors, self._table, BACKGROUND,
+                    self._order(-(-k.height // TILE)), *out)
+        if not self._compare:
+            return out
+        # the kept frames stay the renderer's: the caller gets its own copy
+        given = (rgb, depth, labels)
+        return tuple(_or_new(mine if g is None else g, mine.shape, mine.dtype, copy_of=mine)
+                     for g, mine in zip(given, out))
+
+
+def _or_new(array, shape, dtype, copy_of=None) -> np.ndarray:
+    """``array`` (checked: C-contiguous, of ``shape`` and ``dtype``) or a new one; filled
+    from ``copy_of`` when given (a new copy where ``array`` is ``copy_of`` itself)."""
+    if array is None or array is copy_of:
+        return np.empty(shape, dtype) if copy_of is None else copy_of.copy()
+    if array.shape != shape or array.dtype != dtype or not array.flags.c_contiguous:
+        msg = (f"an output array must be C-contiguous {np.dtype(dtype)} of shape {shape}, got "
+               f"{array.dtype} {array.shape}")
+        raise ValueError(msg)
+    if copy_of is not None:
+        np.copyto(array, copy_of)
+    return array
+
+
+class TraversalRenderer:
+    """Voxel traversal on the grid; keeps what it derived from the last world version seen
+    (a :class:`BatchRenderer` of one world)."""
+
+    name = "traversal"
+
+    def __init__(self) -> None:
+        self._batch = BatchRenderer()
+        self._version: object = None
+        self._cameras: dict = {}  # (pose, origin, voxel) -> the camera in cells
+
+    def _in_cells(self, pose, origin, voxel_size) -> tuple[np.ndarray, np.ndarray]:
+        key = (pose, tuple(float(v) for v in origin), float(voxel_size))
+        made = self._cameras.get(key)
+        if made is None:
+            voxel = float(voxel_size)
+            cam = (np.asarray(pose.position, np.float64) - np.asarray(origin, np.float64)) / voxel
+            rot = np.ascontiguousarray(pose.rotation() / voxel)  # world metres -> cells
+            if len(self._cameras) >= 256:  # a moving camera: keep the recent ones only
+                self._cameras.clear()
+            made = self._cameras[key] = (cam[None], rot[None])
+        return made
+
     def render(self, scene, camera):
         key = (scene.version, scene.grid.shape)
-        if self._coarse is None or scene.version is None or key != self._version:
-            self._coarse = skip_distances(scene.grid)
-            self._box = matter_box(self._coarse, COARSE_SHIFT, scene.grid.shape)
-            if self._shadows is None or self._shadows.shape != scene.grid.shape:
-                self._shadows = np.zeros(scene.grid.shape, np.uint8)
-            else:
-                self._shadows.fill(0)
-            self._version = key
-        k = camera.intrinsics
-        voxel = float(scene.voxel_size)
-        origin = np.asarray(scene.origin, np.float64)
-        cam = (np.asarray(camera.pose.position, np.float64) - origin) / voxel
-        rot = np.ascontiguousarray(camera.pose.rotation() / voxel)  # world metres -> cells
-        rgb = np.empty((k.height, k.width, 3), np.uint8)
-        depth = np.empty((k.height, k.width), np.float32)
-        labels = np.empty((k.height, k.width), np.uint8)
-        _render(scene.grid, self._coarse, COARSE_SHIFT, self._box, self._shadows, cam, rot, k.f,
-                k.cx, k.cy, LIGHT, np.ascontiguousarray(scene.colors, np.float32), self._table,
-                BACKGROUND, self._order(-(-k.height // TILE)), rgb, depth, labels)
-        return Frame(rgb, depth, labels)
+        # the same version means the same grid; else the batch compares (small grids) or
+        # derives anew
+        check = np.array([KEEP if scene.version is not None and key == self._version
+                          else COMPARE], np.int8)
+        self._version = key
+        cams, rots = self._in_cells(camera.pose, scene.origin, scene.voxel_size)
+        rgb, depth, labels = self._batch._render_cells(scene.grid[None], cams, rots, check,
+                                                       camera.intrinsics, scene.colors)
+        return Frame(rgb[0], depth[0], labels[0])
