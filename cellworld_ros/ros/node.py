@@ -501,24 +501,30 @@ class CellworldNode(Node):
             self._timer(f"camera.{name}", lambda: self._render_camera(name)))
 
     def _render_camera(self, name: str) -> None:
-        """A tick of camera ``name``: when due, render a copy of the world on the view thread."""
-        view = f"camera.{name}"
-        if not self.views.may_run(view):
-            return
+        """A tick of camera ``name``: when due, ask for a frame; the view thread renders the
+        frames asked for, in batches that share one copy of the world (CameraRig)."""
+        if f"camera.{name}" in self.faults or self.cameras.waiting(name):
+            return  # stopped by a fault, or one frame at a time
         watched = any(self.outputs.subscribers(output_key(name, key))
                       for key, _, _, _ in camera_messages.IMAGES)
         with self.served.lock:
             version = self.served.version
         if not self.cameras.due(name, version, watched):
             return
+        if not self.cameras.ask(name, version, self.config.frame_id):
+            return  # the job already queued or running renders it
         colors, period = self.served.table.colors, self.config.step_period_s
 
         def scene():  # on the view thread: the shared copy of the world, taken now
             w = self._view_copy.take(self.served)
             return (VoxelScene(w.grid, w.origin, w.voxel_size, colors, self._view_copy.version),
                     messages.sim_time(w.step, period))
-        self._in_background(view, self.cameras.frame_job(
-            name, version, scene, self.config.frame_id, self.outputs.publish), force=False)
+
+        def failed(camera: str, exc: Exception) -> None:
+            if self.context.ok():  # while shutting down a failed publish is no fault
+                self.faults.report(f"camera.{camera}", exc)
+        self._in_background("cameras", self.cameras.frames_job(
+            scene, self.outputs.publish, failed), force=False)
 
     def _publish_camera_pose(self, name: str) -> None:
         self.outputs.publish(output_key(name, "pose"), self.cameras.pose_message(

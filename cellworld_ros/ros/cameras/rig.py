@@ -1,9 +1,17 @@
 """The node's cameras as one object: their states, run-time changes of their parameters,
-``set_pose``, and the job that renders and publishes one frame. The node wires topics, timers
-and the view thread to it."""
+``set_pose``, and the view thread's job that renders and publishes their frames. The node wires
+topics, timers and the view thread to it.
+
+Frames are asked for one by one (each camera's tick, at its rate) and rendered in batches: one
+job renders every frame asked for by then from ONE copy of the world, so that the copy and what
+the renderer derives from a world version (its skip field over the whole grid, the shadows) are
+paid once per version rather than once per camera. Frames asked for while a batch renders go
+into the next batch of the same job.
+"""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -22,6 +30,8 @@ from .settings import changed_settings, settings_from_values, split_camera_param
 
 #: ``publish(output key, message)``
 Publish = Callable[[str, object], None]
+#: ``failed(camera, exception)``: a frame of that camera could not be rendered or published
+Failed = Callable[[str, Exception], None]
 
 
 def output_key(name: str, key: str) -> str:
@@ -38,6 +48,11 @@ class CameraRig:
     def __init__(self, states: dict[str, CameraState]) -> None:
         self.states = states
         self._renderers = RendererPool()  # used on the view thread only
+        # frames asked for and not yet rendered: (camera, settings, pose, frame id) as they
+        # were when asked; and whether a job is queued or running to render them
+        self._asked: list[tuple[str, object, object, str]] = []
+        self._busy = False
+        self._lock = threading.Lock()  # asked on the executor, rendered on the view thread
 
     @classmethod
     def declare(cls, node, world: World) -> CameraRig:
@@ -127,21 +142,57 @@ class CameraRig:
         for state in self.states.values():
             state.shown = None
 
-    def frame_job(self, name: str, version: int,
-                  scene: Callable[[], tuple[VoxelScene, object]], frame_id: str,
-                  publish: Publish) -> Callable[[], None]:
-        """The view thread's job for one frame of camera ``name`` as it is now: ``scene()``
-        gives the world to show (a copy taken then, of ``version`` or later) and its stamp.
-        From now on ``version`` counts as shown (a later world is shown again: a frame too
-        many, never one too few)."""
+    def waiting(self, name: str) -> bool:
+        """Whether a frame of camera ``name`` is asked for and not rendered yet."""
+        with self._lock:
+            return any(asked[0] == name for asked in self._asked)
+
+    def ask(self, name: str, version: int, frame_id: str) -> bool:
+        """Ask for a frame of camera ``name`` as it is now (its pose and settings), to show the
+        world of ``version`` or later; from now on ``version`` counts as shown (a later world
+        is shown again: a frame too many, never one too few). True: no job is queued or running
+        to render it, the caller must start :meth:`frames_job` on the view thread."""
         state = self.states[name]
         state.rendering(version)
-        settings, pose = state.settings, state.pose
+        with self._lock:
+            self._asked.append((name, state.settings, state.pose, frame_id))
+            start, self._busy = not self._busy, True
+        return start
 
+    def frames_job(self, scene: Callable[[], tuple[VoxelScene, object]], publish: Publish,
+                   failed: Failed) -> Callable[[], None]:
+        """The view thread's job: render and publish every frame asked for, a batch at a time,
+        until none is left. ``scene()`` gives the world to show (a copy taken then) and its
+        stamp: one call per batch, whose frames all carry that stamp. A frame that fails is
+        ``failed`` and the others go on."""
         def job() -> None:
-            world, stamp = scene()
-            frame = self._renderers.get(settings.renderer).render(world, settings.camera(pose))
-            for key, msg in messages.frame_messages(name, frame, settings.intrinsics, pose,
-                                                    frame_id, stamp).items():
-                publish(output_key(name, key), msg)
+            try:
+                while True:
+                    with self._lock:
+                        batch, self._asked = self._asked, []
+                        if not batch:
+                            self._busy = False
+                            return
+                    self._render_batch(batch, scene, publish, failed)
+            except BaseException:
+                with self._lock:  # never stuck busy: the next ask starts a job again
+                    self._busy = False
+                raise
         return job
+
+    def _render_batch(self, batch, scene, publish: Publish, failed: Failed) -> None:
+        try:
+            world, stamp = scene()
+        except Exception as exc:  # noqa: BLE001 - each camera's fault is its own
+            for name, *_ in batch:
+                failed(name, exc)
+            return
+        for name, settings, pose, frame_id in batch:
+            try:
+                frame = self._renderers.get(settings.renderer).render(world,
+                                                                      settings.camera(pose))
+                for key, msg in messages.frame_messages(name, frame, settings.intrinsics, pose,
+                                                        frame_id, stamp).items():
+                    publish(output_key(name, key), msg)
+            except Exception as exc:  # noqa: BLE001 - a camera's fault stops that camera
+                failed(name, exc)
