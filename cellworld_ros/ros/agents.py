@@ -271,11 +271,16 @@ def base_frame(name: str) -> str:
     return f"{name}/base_link"
 
 
+#: libyaml's emitter where PyYAML has it: the same text as yaml.safe_dump's, about 3x faster
+#: (a state goes out every step an agent moves or turns: 8 agents at 20 Hz are 160 a second).
+_STATE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def state_document(state, origin, voxel_size: float, step: int) -> str:
     """The YAML of ``~/agents/<n>/state``."""
     document = {"step": step, **state.as_dict(),
                 "base_link": [round(v, 9) for v in base_position(state, origin, voxel_size)]}
-    return yaml.safe_dump(document, sort_keys=False)
+    return yaml.dump(document, Dumper=_STATE_DUMPER, sort_keys=False)
 
 
 @dataclass
