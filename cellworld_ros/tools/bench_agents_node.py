@@ -102,6 +102,15 @@ def controller(seconds: float) -> None:
                       "seconds": elapsed}), flush=True)
 
 
+def _wait_for_log(node, line: str, timeout: float) -> None:
+    deadline = time.time() + timeout
+    while line not in node.output():
+        if time.time() > deadline:
+            msg = f"the node did not log {line!r} within {timeout:.0f} s:\n{node.output()}"
+            raise RuntimeError(msg)
+        time.sleep(0.1)
+
+
 def agents_node_rows(quick: bool, record, progress) -> list[dict]:
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -109,10 +118,13 @@ def agents_node_rows(quick: bool, record, progress) -> list[dict]:
     seconds = 10.0 if quick else 30.0
     progress(f"agents_node: island, {AGENTS} agents with a {CAMERA[0]}x{CAMERA[1]} camera "
              f"each, driven at {RATE_HZ:g} Hz for {seconds:.0f} s")
-    with NodeProcess(node_parameters()):
+    with NodeProcess(node_parameters()) as node:
         with Client("bench_agents_watch") as client:
             diagnostics = client.collect("/diagnostics", DiagnosticArray, qos=10)
-            # stepping at its pace: the first steps with agents and cameras may load kernels
+            # the steady state: every kernel in (on an empty cache the camera's and the
+            # others' compile goes on for seconds after stepping starts, on the same cores) and
+            # stepping at its pace
+            _wait_for_log(node, "other kernels loaded", timeout=300)
             client.wait_for(diagnostics, timeout=300, where=lambda m: float(
                 {kv.key: kv.value for kv in m.status[0].values}["step_rate_hz"]) > 10.0)
             drive = subprocess.Popen(
