@@ -347,9 +347,10 @@ class CellworldEnv(gymnasium.Env):
         ``near``, each start's distance (on the ground plane, cells) to the nearest of those
         points lies from ``closest`` to ``farthest``."""
         z = terrain.FLOOR
-        xs, ys = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1),
-                             indexing="ij")
-        xs, ys = xs.ravel(), ys.ravel()
+        # meshgrid(..., indexing="ij") raveled, without its cost (a reset draws starts)
+        nx, ny = hi[0] - lo[0] + 1, hi[1] - lo[1] + 1
+        xs = np.repeat(np.arange(lo[0], hi[0] + 1), max(ny, 0))
+        ys = np.tile(np.arange(lo[1], hi[1] + 1), max(nx, 0))
         free = ((grid[xs, ys, z] == 0) & (grid[xs, ys, z + 1] == 0)
                 & self._solid[grid[xs, ys, z - 1]])
         if near:

@@ -33,11 +33,17 @@ def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
     """A cone of ``element`` on the ground: ``height`` cells at ``centre``, none beyond
     ``radius`` (cells). Only vacuum is filled."""
     nx, ny, _ = grid.shape
-    x, y = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    r = np.hypot(x - centre[0], y - centre[1])
+    # only the columns within the radius can rise (an env reset draws a few mounds)
+    reach = int(np.ceil(radius))
+    x0, x1 = max(centre[0] - reach, 0), min(centre[0] + reach + 1, nx)
+    y0, y1 = max(centre[1] - reach, 0), min(centre[1] + reach + 1, ny)
+    if x0 >= x1 or y0 >= y1:
+        return
+    # broadcast (x down, y across) rather than meshgrid: the same numbers, a tenth of the time
+    r = np.hypot(np.arange(x0, x1)[:, None] - centre[0], np.arange(y0, y1)[None, :] - centre[1])
     tops = np.ceil(height * np.clip(1.0 - r / radius, 0.0, None)).astype(np.int64)
     for k in range(height):
-        layer = grid[:, :, FLOOR + k]
+        layer = grid[x0:x1, y0:y1, FLOOR + k]
         layer[(tops > k) & (layer == 0)] = element
 
 

@@ -17,7 +17,8 @@ Everything of a step is done over the batch's arrays, with no Python per world: 
 straight into the agents' rows, the batch steps (in parallel over worlds, on the calling
 thread's numba thread count), the ``voxels`` of every world come from one call, ``state`` and
 the task's rewards from arrays (each task's ``_batch_scores``), the infos are built once per
-batch. Only the cameras (one frame per world) and the autoresets go world by world.
+batch, the cameras of all worlds are rendered in one call. Only the autoresets go world by
+world.
 :attr:`CellworldVectorEnv.envs` brings the single environments behind it up to date.
 """
 
@@ -33,6 +34,8 @@ from gymnasium.vector.utils import batch_space, create_empty_array
 from ..core import agents as bodies
 from ..core.batch import Batch
 from ..core.kernels import agents as agent_kernel
+from ..render.mount import mounted_poses
+from ..render.traversal import BatchRenderer
 from .base import CAMERA_OBSERVATIONS, CellworldEnv
 from .tasks import TASKS, BuildEnv, DigEnv, QuenchEnv, TunnelEnv
 
@@ -81,6 +84,7 @@ class CellworldVectorEnv(VectorEnv):
         self._tool_moved = np.zeros(num_envs, np.bool_)
         self._everywhere = np.ones(num_envs, np.bool_)
         self._names = {**first.table.names}
+        self._renderer: BatchRenderer | None = None  # made with the first camera observation
         self._started = False
 
     @property
@@ -197,11 +201,7 @@ class CellworldVectorEnv(VectorEnv):
         """Every world's observation into the preallocated batch of observations."""
         obs, batch, first = self._obs, self.batch, self._first
         if self._camera:
-            batch.sync()  # the renderer's frame cache is keyed on the world's step
-            name = first.names[0]
-            for b, env in enumerate(self._envs):
-                for key, value in env.observe_camera(name).items():
-                    obs[key][b] = value
+            self._render_cameras()
         if "voxels" in obs:
             batch.observe_voxels(first.voxels_k, obs["voxels"])
         if "state" in obs:
@@ -215,6 +215,25 @@ class CellworldVectorEnv(VectorEnv):
             state["carried"][...] = batch.carried[:, 0]
             if "goal" in state:
                 state["goal"][...] = self._goals.reshape(self.num_envs, 6)
+
+    def _render_cameras(self) -> None:
+        """Every world's mounted camera in one call (``BatchRenderer``: each frame is the
+        single env's, bit for bit) into the observation buffers."""
+        obs, first = self._obs, self._first
+        world = first.sim.world  # every world of the batch: one shape, origin, voxel size
+        if self._renderer is None:
+            self._renderer = BatchRenderer()
+            h, w = first.camera.height, first.camera.width
+            self._frames = {"rgb": np.empty((self.num_envs, h, w, 3), np.uint8),
+                            "depth": np.empty((self.num_envs, h, w), np.float32),
+                            "labels": np.empty((self.num_envs, h, w), np.uint8)}
+        frames = {**self._frames, **{key: obs[key] for key in ("rgb", "labels") if key in obs}}
+        positions, rotations = mounted_poses(self.batch.ints[:, 0], world.voxel_size,
+                                             world.origin)
+        self._renderer.render(self.batch.grids, positions, rotations, first.camera,
+                              world.origin, world.voxel_size, first.table.colors, **frames)
+        if "depth" in obs:  # as observe_camera: no hit (+inf) reads as the farthest depth
+            np.minimum(frames["depth"], first._max_depth, out=obs["depth"])
 
     def _tool_summary(self, b: int) -> str | None:
         tool = bodies.last_tool_of(self._envs[b].sim.world.agents, 0, self._names)

@@ -6,8 +6,8 @@ numba importable its world generation is not pure Python). Without it the rows c
 ``crafter: "missing"`` and no ratio. Every figure of a run is measured in that one run, so the
 ratios compare the two under the same load.
 
-Rows: one ``cellworld/Dig-v0`` env with 64 x 64 ``rgb`` in this process; the native vector of
-16 with ``rgb``; the native vector of 16 with ``voxels`` only. Autoresets are part of the
+Rows: one ``cellworld/Dig-v0`` env with 64 x 64 ``rgb`` in this process on one thread; the native
+vector of 16 with ``rgb`` and with ``voxels`` only, on two threads (the worlds shared out). Autoresets are part of the
 steps (a random policy ends Dig by its time limit).
 """
 
@@ -26,6 +26,8 @@ VECTOR = 16
 SECONDS = 6.0  # of stepping per row, after a warm-up
 QUICK_SECONDS = 1.5
 WARMUP_STEPS = 20
+#: Threads of the vector rows (the issue's targets are for 2 cores).
+VECTOR_CORES = 2
 
 
 def _rate(step: Callable[[], None], per_call: int, seconds: float) -> float:
@@ -91,15 +93,21 @@ def envs_rows(quick: bool, record, progress) -> list[dict]:
     crafter = crafter_rate(seconds)
     if crafter is None:
         progress("envs: crafter is not installed (pip install crafter==1.8.3): no ratios")
-    cases = (("one env, 64x64 rgb", 1, lambda: _single(("rgb",), seconds)),
-             (f"vector of {VECTOR}, 64x64 rgb", VECTOR, lambda: _vector(("rgb",), seconds)),
-             (f"vector of {VECTOR}, voxels", VECTOR, lambda: _vector(("voxels",), seconds)))
+    # the vector shares its worlds out over the cores (the issue's "on 2 cores"); Crafter and
+    # the one env are one process on one core
+    cores = min(VECTOR_CORES, os.cpu_count() or 1)
+    cases = (("one env, 64x64 rgb", 1, 1, lambda: _single(("rgb",), seconds)),
+             (f"vector of {VECTOR}, 64x64 rgb", VECTOR, cores,
+              lambda: _vector(("rgb",), seconds)),
+             (f"vector of {VECTOR}, voxels", VECTOR, cores,
+              lambda: _vector(("voxels",), seconds)))
     rows = []
-    for what, count, measure in cases:
+    for what, count, threads, measure in cases:
         progress(f"envs: {what}")
+        set_threads(threads)
         rate = measure()
         rows.append(record(
-            "envs", "32x32x16", TASK, 1, what=what, envs=count,
+            "envs", "32x32x16", TASK, threads, what=what, envs=count,
             steps_per_s=round(rate, 1),
             crafter_steps_per_s=round(crafter, 1) if crafter is not None else "missing",
             ratio_to_crafter=round(rate / crafter, 1) if crafter is not None else None,
