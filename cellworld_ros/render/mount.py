@@ -95,8 +95,16 @@ def mounted_pose(state, voxel_size: float, origin, offset_position=None,
     ``offset_orientation`` (x, y, z, w in the body frame) turns the level, forward camera."""
     turned, orientation, _ = _mount(state.yaw, state.size, state.front, float(voxel_size),
                                     offset_position, offset_orientation)
-    position = _centre(state.cells[0], state.size, voxel_size, origin) + turned
-    return Pose(tuple(float(v) for v in _finite(position, 3, "position")), orientation)
+    # _centre's arithmetic on Python floats (the same IEEE operations, without numpy's
+    # per-call cost): origin + voxel * (lo + size / 2), then the turned offset
+    (x, y, z), (w, d, _) = state.cells[0], state.size
+    ox, oy, oz = (float(v) for v in origin)
+    position = (ox + voxel_size * (x + w / 2) + float(turned[0]),
+                oy + voxel_size * (y + d / 2) + float(turned[1]),
+                oz + voxel_size * z + float(turned[2]))
+    if not all(math.isfinite(v) for v in position):
+        _finite(position, 3, "position")  # raises, naming the values
+    return Pose(tuple(float(v) for v in position), orientation)
 
 
 def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarray, np.ndarray]:
