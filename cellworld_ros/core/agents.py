@@ -277,6 +277,11 @@ def new_row(cell: tuple[int, int, int], size: tuple[int, int, int], yaw: float,
     return row
 
 
+def carried_of(agents: Agents, a: int, names: dict[int, str]) -> dict[str, int]:
+    """What agent ``a`` carries, by element name (``AgentState.carried``)."""
+    return {names[e]: int(n) for e, n in enumerate(agents.carried[a]) if n}
+
+
 def last_tool_of(agents: Agents, a: int, names: dict[int, str]) -> ToolResult | None:
     """What agent ``a``'s last dig or place moved (``AgentState.last_tool``), None before
     its first."""
@@ -299,7 +304,7 @@ def state_of(agents: Agents, a: int, names: dict[int, str], supported: bool) -> 
     if row[kernel.BLOCKED_ELEMENT] >= 0:
         blocked = {"element": names.get(row[kernel.BLOCKED_ELEMENT], "wall"),
                    "cell": (row[kernel.BLOCKED_X], row[kernel.BLOCKED_Y], row[kernel.BLOCKED_Z])}
-    carried = {names[e]: int(n) for e, n in enumerate(agents.carried[a]) if n}
+    carried = carried_of(agents, a, names)
     last_tool = last_tool_of(agents, a, names)
     fixed = (row[kernel.CMD_FORWARD], row[kernel.CMD_LATERAL], row[kernel.CMD_TURN],
              bool(row[kernel.CMD_JUMP]))

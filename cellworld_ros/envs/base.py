@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..core import ACTIONS, ElementTable, Simulation, World, load_element_table
+from ..core import agents as bodies
 from ..core.jit import threads_for
 from ..render.camera import Camera, Intrinsics, Pose, framing
 from ..render.renderers import make_renderer
@@ -117,6 +118,7 @@ class CellworldEnv(gymnasium.Env):
         self.n_agents = agents
         self.voxels_k = voxels_k
         self.table = element_table()
+        self._names = self.table.names  # element names by id
         self.names = ["agent"] if agents == 1 else [f"agent_{i}" for i in range(agents)]
         self.camera = Intrinsics(int(camera_size[0]), int(camera_size[1]), CAMERA_FOV_DEG)
         self._render_intrinsics = Intrinsics(int(render_size[0]), int(render_size[1]),
@@ -271,11 +273,14 @@ class CellworldEnv(gymnasium.Env):
         return obs
 
     def info(self, index: int) -> dict[str, Any]:
-        state = self.sim.agent(self.names[index])
+        # from the agent's rows, not a whole AgentState (a step's Python adds up)
+        agents = self.sim.world.agents
+        a = agents.index(self.names[index])
         info = {"success": self._success, "score": float(self._score[index]),
-                "step": self._steps, "carried": dict(state.carried)}
-        if state.last_tool is not None:
-            info["tool"] = state.last_tool.summary()
+                "step": self._steps, "carried": bodies.carried_of(agents, a, self._names)}
+        tool = bodies.last_tool_of(agents, a, self._names)
+        if tool is not None:
+            info["tool"] = tool.summary()
         return info
 
     # -- helpers -------------------------------------------------------------------------------

@@ -37,7 +37,8 @@ class DigEnv(CellworldEnv):
         return Layout(grid, starts)
 
     def _scores(self) -> np.ndarray:
-        return np.array([self.sim.agent(n).carried.get("sand", 0) for n in self.names], float)
+        agents, sand = self.sim.world.agents, self.table.id_of("sand")
+        return np.array([agents.carried[agents.index(n), sand] for n in self.names], float)
 
     def _is_success(self, scores: np.ndarray) -> bool:
         return bool(scores.sum() >= self.SAND_PER_AGENT * self.n_agents)
@@ -125,7 +126,8 @@ class TunnelEnv(CellworldEnv):
     def _scores(self) -> np.ndarray:
         # 1 from an agent's first arrival on: the last scores (zero at the reset) say who has
         lo, hi = np.array(self.goal[0]), np.array(self.goal[1])
-        cells = np.array([self.sim.agent(name).cells[0] for name in self.names])
+        agents = self.sim.world.agents
+        cells = agents.ints[[agents.index(name) for name in self.names], X:Z + 1]
         inside = ((cells >= lo) & (cells <= hi)).all(axis=1)
         return np.maximum(self._score, inside.astype(float))
 
