@@ -123,15 +123,50 @@ if CACHE_DIR is not None:
 _CACHE = CACHE_DIR is not None
 
 import numba  # noqa: E402
+from numba.core import errors, types  # noqa: E402
+from numba.core.registry import CPUDispatcher  # noqa: E402
+
+
+class _PlainArguments(CPUDispatcher):
+    """A jitted function that compiles once for the plain types of its arguments when other
+    jitted code calls it with constants. numba's own dispatcher compiles a version per literal
+    value (``_turn(.., 0)`` and ``_turn(.., c)`` were two compiles, ``_shift_body`` had four):
+    the step kernel compiled 16 such extra versions and the agents' step 8. LLVM inlines the
+    helpers and propagates the constants anyway. A helper that cannot be typed without the
+    literal (an index into a tuple of mixed types) still gets its literal version."""
+
+    def get_call_template(self, args, kws):
+        plain = tuple(types.unliteral(a) for a in args)
+        plain_kws = {k: types.unliteral(v) for k, v in kws.items()}
+        if plain != tuple(args) or plain_kws != kws:
+            try:
+                return super().get_call_template(plain, plain_kws)
+            except errors.TypingError:
+                pass  # it needs the literal: compiled for it below
+        return super().get_call_template(args, kws)
+
+
+def _njit(**options):
+    """numba.njit with ``options``, cached where the cache folder is writable, through
+    :class:`_PlainArguments`."""
+    options = {"nopython": True, "boundscheck": None, "nogil": True, "error_model": "numpy",
+               **options}
+
+    def decorate(function):
+        dispatcher = _PlainArguments(py_func=function, locals={}, targetoptions=options)
+        if _CACHE:
+            dispatcher.enable_caching()
+        return dispatcher
+    return decorate
+
 
 #: Decorator preset for serial helpers and kernels.
-jit = numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+jit = _njit()
 #: Decorator preset for the one parallel entry point of each kernel family.
-jit_parallel = numba.njit(cache=_CACHE, nogil=True, parallel=True, error_model="numpy")
+jit_parallel = _njit(parallel=True)
 #: Small helpers inlined into their callers, by LLVM (see the module's doc). They take no
 #: reference counts (``_nrt=False``), so they must not allocate: no arrays, lists or strings.
-jit_inline = numba.njit(cache=_CACHE, nogil=True, forceinline=True, _nrt=False,
-                        error_model="numpy")
+jit_inline = _njit(forceinline=True, _nrt=False)
 
 
 def set_threads(count: int) -> None:

@@ -1,16 +1,16 @@
 """The kernels, loaded on a thread of its own while the node already serves its world.
 
-Compiling the kernels is most of a first start (about 15 s for the step kernel and 5 s for the
-camera on two cores; later starts load them from numba's cache in about a second, and after
-``./dev setup`` the cache is warm). The node publishes its world and answers services first and
-steps once the step kernel is in: a user sees the world at once. A call that needs the kernel
-before then (``~/step_simulation``) waits for it: numba compiles a kernel once, whoever asks.
-After the step kernel the loader compiles what the node uses next (the parts of
-:mod:`..tools.precompile`: the cloud, the camera, ...), at a lower priority than stepping, so
-that the first camera frame does not wait for a compile either.
+Compiling the kernels is most of a first start (about 25 s on two cores; later starts load them
+from numba's cache in about a second, and after ``./dev setup`` the cache is warm). Two worker
+processes compile them side by side (:mod:`..tools.precompile`), started as soon as the node
+has its world; this thread then loads each part from the cache as its worker is done with it.
+The node publishes its world and answers services first and steps once the kernels a step runs
+are in: a user sees the world at once. A call that needs a kernel before then
+(``~/step_simulation``) waits for it. After those the loader loads what the node uses next (the
+cloud, the camera, ...), at a lower priority than stepping, and so do the workers.
 
-A stop may come at any moment of a compile: the node then ends the process without waiting for
-this thread (node.main says why).
+A stop may come at any moment of a compile: the node then kills the workers and ends the
+process without waiting for this thread (node.main says why).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable
 
 from ..core import ElementTable, World, threading_layer
-from ..tools.precompile import STEPPING, compile_parts, probe_grid
+from ..tools.precompile import STEPPING, compile_parts, probe_grid, start_workers
 from . import priority
 
 
@@ -39,9 +39,17 @@ class KernelLoader:
         self._table, self._done, self._rest_done = table, done, rest_done
         self.ready = threading.Event()
         self._thread = threading.Thread(target=self._load, name="cellworld_kernel", daemon=True)
+        # compiling starts now, in processes of their own, while the node sets up
+        self._workers = start_workers(self._grid, table, lower_after_stepping=True)
 
     def start(self) -> None:
+        """Load the kernels as the workers have them (on a thread of the loader's)."""
         self._thread.start()
+
+    def stop(self) -> None:
+        """Kill the workers (a stop of the node: what they finished stays in the cache)."""
+        if self._workers is not None:
+            self._workers.stop()
 
     def busy(self) -> bool:
         """Whether the loader is still compiling."""
@@ -51,7 +59,7 @@ class KernelLoader:
         start = time.perf_counter()
         failures = []
         stepping_error: Exception | None = None
-        for name, _, error in compile_parts(self._grid, self._table):
+        for name, _, error in compile_parts(self._grid, self._table, self._workers):
             if name in STEPPING:
                 stepping_error = stepping_error or error
                 if name != STEPPING[-1]:

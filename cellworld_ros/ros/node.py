@@ -87,6 +87,9 @@ class CellworldNode(Node):
         threads = self.config.threads or os.cpu_count() or 1
         set_threads(threads)  # numba's count is per thread: the view thread sets its own
         self.served = ServedWorld(self.config)
+        # the kernels' compile starts now, in worker processes; loaded once the world is out
+        self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded,
+                                    self._kernels_loaded)
         self.paused = self.config.start_paused
         self.faults = Faults(self.get_logger().error)
         self.views = ViewThread(self.faults, alive=lambda: self.context.ok(), threads=threads)
@@ -164,8 +167,6 @@ class CellworldNode(Node):
         # /diagnostics: counts and state hash), before the kernels' compile holds numba's
         # lock for some seconds on a first start. Only ~/step_simulation waits for it.
         self.served.report()
-        self._kernel = KernelLoader(self.served.state, self.served.table, self._kernel_loaded,
-                                    self._kernels_loaded)
         self._kernel.start()
 
     # -- plumbing ----------------------------------------------------------------------------
@@ -217,6 +218,10 @@ class CellworldNode(Node):
     def compiling(self) -> bool:
         """Whether the kernel loader is still compiling."""
         return self._kernel.busy()
+
+    def stop_compiling(self) -> None:
+        """Kill the kernel loader's worker processes."""
+        self._kernel.stop()
 
     def _kernels_loaded(self, seconds: float, failures: list[str]) -> None:
         """On the loader's thread: the other kernels (cloud, camera, ...) are in too."""
@@ -692,6 +697,7 @@ def main(args=None) -> int:
             # The loader's compile would hold up the orderly shutdown (a view job waits for
             # numba's compiler lock) and, still running at interpreter teardown, it crashed the
             # process once (SIGSEGV). It has nothing to finish for anyone: end here.
+            node.stop_compiling()
             _exit_now(code)
         if node is not None:
             node.destroy_node()

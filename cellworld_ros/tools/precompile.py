@@ -1,22 +1,38 @@
 """Compile the kernels into numba's cache ahead of a first start: ``./dev setup`` runs it
 (``python -m cellworld_ros.tools.precompile``), and the node's kernel loader runs the same parts
-on a thread of its own while the node already serves.
+while the node already serves.
 
 Each part calls a public entry point on a tiny input of the types the node uses, so that numba
 compiles (or loads from its cache) exactly the specialisations a start needs: the step kernel
 with the settled-tile pass, the agents' step where the element table has agents, the state hash
 and the cell counts, the cloud, the foxglove voxel grid, and a small camera frame.
+
+numba compiles one function at a time in a process (under a global lock), but two processes
+compile side by side into one cache folder: :func:`compile_parts` hands the parts to two worker
+processes (:data:`WORKERS`, about equal CPU time each), and runs each part itself once its
+worker is done with it, which then only loads it from the cache. numba writes each cache file
+to a temporary name and renames it, so two processes that both compile a shared helper leave
+one whole file. A stop is then a kill of the workers; a worker also ends by itself when its
+parent is gone.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import pickle
+import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 
 import numpy as np
 
 from ..core import ElementTable, Simulation, World, count_elements, state_hash
+from ..core import agents as bodies
+from ..core.jit import CACHE_DIR
+from ..core.rules import TILE
 
 #: The parts stepping waits for (a step of a world with agents runs both kernels), first.
 STEP, AGENTS = "step kernel", "agents' step"
@@ -28,13 +44,16 @@ def _step(grid: np.ndarray, table: ElementTable) -> None:
 
 
 def _agents(grid: np.ndarray, table: ElementTable) -> None:
+    if "agent" not in {e.name for e in table.elements}:
+        return  # no agents in this table: nothing to compile
     empty = np.zeros_like(grid)  # room for a body, whatever the probe holds
     sim = Simulation(World.fresh(empty, table.size), table)
-    if not hasattr(sim, "add_agent") or "agent" not in {e.name for e in table.elements}:
-        return  # no agents in this version or in this table: nothing to compile
     sim.add_agent("precompile", (1, 1, 0))
     sim.act("precompile", "forward")
-    sim.step(1)
+    # the agents' kernel alone, as Simulation.step calls it (which would compile the step
+    # kernel too: another worker's part)
+    tiles = tuple(-(-n // TILE) for n in empty.shape)
+    bodies.step(sim.world, bodies.agent_tables(table), np.zeros(tiles, dtype=np.uint8))
     sim.agent("precompile")
 
 
@@ -76,34 +95,172 @@ def probe_grid(grid: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(grid[:8, :8, :8]).copy()
 
 
-def compile_parts(grid: np.ndarray, table: ElementTable,
+#: The parts each worker process compiles, in this order: about equal CPU time each (the step
+#: kernel 16 s and the agents' step 8 s against the camera 17 s and the rest 4 s on this 2-core
+#: host: docs/performance.md, "Start-up").
+WORKERS: tuple[tuple[str, ...], ...] = ((STEP, AGENTS, "state hash"),
+                                        ("camera", "cloud", "voxel grid"))
+#: How often a worker looks whether the process that started it is still there.
+ORPHAN_CHECK_S = 0.2
+#: A worker's line on stdout when a part is in the cache: the prefix, name and seconds.
+_DONE = "compiled\t"
+
+
+class Workers:
+    """The worker processes of :data:`WORKERS`, compiling into the cache folder ``cache`` the
+    parts of a start on ``probe`` (a grid of the node's type) and ``table``.
+
+    ``lower_after_stepping``: a worker runs at a lower priority once the parts stepping waits
+    for are done (a node already steps beside it)."""
+
+    def __init__(self, probe: np.ndarray, table: ElementTable, cache: os.PathLike | str,
+                 lower_after_stepping: bool = False) -> None:
+        payload = pickle.dumps((probe, table, _read_only(table), os.getpid()))
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+        self._ended: set[str] = set()  # parts whose worker reported them or ended
+        #: The seconds each part took in its worker, as they are reported.
+        self.seconds: dict[str, float] = {}
+        self._changed = threading.Condition()
+        self._processes: list[subprocess.Popen] = []
+        for names in WORKERS:
+            command = [sys.executable, "-m", "cellworld_ros.tools.precompile", "--worker",
+                       *(["--lower-after-stepping"] if lower_after_stepping else []), *names]
+            process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                       env=env, text=False)
+            self._processes.append(process)
+            process.stdin.write(payload)
+            process.stdin.close()
+            threading.Thread(target=self._follow, args=(process, names), daemon=True,
+                             name="cellworld_compile_worker").start()
+
+    def _follow(self, process: subprocess.Popen, names: tuple[str, ...]) -> None:
+        for line in process.stdout:
+            text = line.decode(errors="replace")
+            if text.startswith(_DONE):
+                name, seconds = text[len(_DONE):].rstrip("\n").split("\t")
+                with self._changed:
+                    self.seconds[name] = float(seconds)
+                    self._ended.add(name)
+                    self._changed.notify_all()
+        process.wait()
+        with self._changed:  # the rest it did not get to: the parent compiles them itself
+            self._ended.update(names)
+            self._changed.notify_all()
+
+    def wait(self, name: str) -> None:
+        """Until part ``name`` is in the cache, or its worker ended without it."""
+        with self._changed:
+            self._changed.wait_for(lambda: name in self._ended)
+
+    def stop(self) -> None:
+        """Kill the workers that still run (what they finished stays in the cache)."""
+        for process in self._processes:
+            if process.poll() is None:
+                process.kill()
+        for process in self._processes:
+            try:
+                process.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def _read_only(table: ElementTable) -> list[str]:
+    """The table's read-only arrays: pickling makes them writable, which numba types (and
+    caches) apart."""
+    return [f.name for f in dataclasses.fields(table)
+            if isinstance(getattr(table, f.name), np.ndarray)
+            and not getattr(table, f.name).flags.writeable]
+
+
+def start_workers(grid: np.ndarray, table: ElementTable,
+                  lower_after_stepping: bool = False) -> Workers | None:
+    """Workers compiling the parts of a start on ``grid`` and ``table`` into the kernel cache;
+    None where there is no cache folder to meet in or no process could be started (the parts
+    then compile in the calling process)."""
+    if CACHE_DIR is None:
+        return None
+    try:
+        return Workers(probe_grid(grid), table, CACHE_DIR, lower_after_stepping)
+    except OSError as exc:
+        print(f"cellworld_ros: compiling the kernels in this process: no worker process "
+              f"({exc})", file=sys.stderr)
+        return None
+
+
+def compile_parts(grid: np.ndarray, table: ElementTable, workers: Workers | None = None,
                   ) -> Iterator[tuple[str, float, Exception | None]]:
     """Run every part on a probe of ``grid``: (name, seconds, error or None) as each ends. A
-    part that fails does not stop the others."""
+    part that fails does not stop the others. With ``workers`` (:func:`start_workers`) a part
+    runs here once its worker has put it in the cache (``seconds`` then counts the wait); the
+    workers are stopped when the generator ends or is closed."""
     probe = probe_grid(grid)
-    for name, part in PARTS:
+    try:
+        for name, part in PARTS:
+            start = time.perf_counter()
+            if workers is not None:
+                workers.wait(name)
+            try:
+                part(probe, table)
+            except Exception as exc:  # noqa: BLE001 - reported; the node compiles it again at need
+                yield name, time.perf_counter() - start, exc
+                continue
+            yield name, time.perf_counter() - start, None
+    finally:
+        if workers is not None:
+            workers.stop()
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    """End this worker when the process that started it is gone (killed, or it ended without
+    stopping the workers): nobody waits for the rest."""
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(1)
+
+
+def _worker(args: list[str]) -> int:
+    """A worker process: the parts named in ``args``, in order, on the probe and table that
+    the parent pickled to stdin; a line on stdout as each is in the cache."""
+    lower = "--lower-after-stepping" in args
+    names = [a for a in args if not a.startswith("--")]
+    probe, table, read_only, parent = pickle.load(sys.stdin.buffer)
+    for name in read_only:  # as in the parent: numba compiles read-only arrays apart
+        getattr(table, name).setflags(write=False)
+    threading.Thread(target=_exit_when_orphaned, args=(parent,), daemon=True).start()
+    parts = dict(PARTS)
+    for name in names:
         start = time.perf_counter()
         try:
-            part(probe, table)
-        except Exception as exc:  # noqa: BLE001 - reported; the node compiles it again at need
-            yield name, time.perf_counter() - start, exc
-            continue
-        yield name, time.perf_counter() - start, None
+            parts[name](probe, table)
+        except Exception as exc:  # noqa: BLE001 - the parent runs the part again and reports it
+            print(f"cellworld_ros: compiling {name} failed: {type(exc).__name__}: {exc}",
+                  file=sys.stderr, flush=True)
+        print(f"{_DONE}{name}\t{time.perf_counter() - start:.2f}", flush=True)
+        if lower and name in STEPPING:
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10))
+            except (AttributeError, OSError):
+                pass
+    return 0
 
 
 def main() -> int:
     """Compile the kernels on the default scene (island) and table; 1 if a part failed."""
+    if sys.argv[1:2] == ["--worker"]:
+        return _worker(sys.argv[2:])
     from ..core import build_world, load_element_table, load_scene
-    from ..core.jit import CACHE_DIR
     from ..ros.paths import config_dir
     table = load_element_table(config_dir() / "elements.yaml")
     grid = build_world(load_scene(config_dir() / "scenes" / "island.yaml"), table).grid
     print(f"compiling the kernels into {CACHE_DIR or 'no cache (not writable)'}", flush=True)
     failed = []
     started = time.perf_counter()
-    for name, seconds, error in compile_parts(grid, table):
+    workers = start_workers(grid, table)
+    for name, seconds, error in compile_parts(grid, table, workers):
         if error is None:
-            print(f"  {name}: {seconds:.1f} s", flush=True)
+            took = f"{workers.seconds[name]:.1f} s in a worker, " if name in (
+                workers.seconds if workers else {}) else ""
+            print(f"  {name}: {took}in after {time.perf_counter() - started:.1f} s", flush=True)
         else:
             print(f"  {name}: FAILED after {seconds:.1f} s: {type(error).__name__}: {error}",
                   flush=True)
