@@ -8,6 +8,12 @@ the same command repeated at 20 Hz in between); the latency of a change is the t
 first publish to the first odometry whose angular.z has the new sign (it includes the wait for
 the next step, up to one step period).
 
+The measured window starts once every kernel is in (the camera's compile on an empty cache
+would share the cores with it) and the node steps at its pace. Beside the figures the row
+gives the CPU the node and the controller used over that window (percent of one core) and the
+load average at its start: on this 2-core host the controller takes about a quarter of a core,
+not one of the two.
+
 Run as part of ``cellworld_bench`` (the rows of :func:`agents_node_rows`), or alone:
 ``python -m cellworld_ros.tools.bench_agents_node [--quick]`` prints the row as JSON.
 """
@@ -102,6 +108,22 @@ def controller(seconds: float) -> None:
                       "seconds": elapsed}), flush=True)
 
 
+def _cpu_s(pid: int) -> float | None:
+    """CPU seconds (user + system) process ``pid`` has used so far (None: not Linux)."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()  # noqa: SIM115
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _percent(before: float | None, after: float | None, seconds: float) -> float | None:
+    """CPU used over ``seconds``, in percent of one core."""
+    if before is None or after is None:
+        return None
+    return round(100.0 * (after - before) / seconds, 1)
+
+
 def _wait_for_log(node, line: str, timeout: float) -> None:
     deadline = time.time() + timeout
     while line not in node.output():
@@ -132,7 +154,12 @@ def agents_node_rows(quick: bool, record, progress) -> list[dict]:
                  f"controller; controller({seconds})"], stdout=subprocess.PIPE, text=True,
                 env=os.environ.copy())
             time.sleep(3.0)  # the controller is up and subscribed
+            load = os.getloadavg()[0]
+            cpu = {"node": node.proc.pid, "controller": drive.pid}
+            before, start = {k: _cpu_s(pid) for k, pid in cpu.items()}, time.perf_counter()
             steps_per_s = client.step_rate(diagnostics, seconds - 5.0)
+            cpu = {k: _percent(before[k], _cpu_s(pid), time.perf_counter() - start)
+                   for k, pid in cpu.items()}
             out, _ = drive.communicate(timeout=seconds + 120)
     result = json.loads(out.strip().splitlines()[-1])
     latencies = result["latencies_ms"]
@@ -144,6 +171,8 @@ def agents_node_rows(quick: bool, record, progress) -> list[dict]:
         cmd_to_odom_ms_median=round(statistics.median(latencies), 1) if latencies else None,
         cmd_to_odom_ms_worst=round(max(latencies), 1) if latencies else None,
         command_changes=len(latencies),
+        node_cpu_percent=cpu["node"], controller_cpu_percent=cpu["controller"],
+        load_average=round(load, 2),
         what=f"node at {RATE_HZ:g} Hz (target >= 19.8 steps/s held), {AGENTS} agents driven at "
              f"{RATE_HZ:g} Hz from another process, a {CAMERA[0]}x{CAMERA[1]} camera each "
              f"subscribed; latency: a command change's first publish to the first odometry "
