@@ -103,14 +103,6 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
     return field
 
 
-def matter_box(coarse: np.ndarray, shift: int, shape) -> np.ndarray:
-    """(lo x y z, hi x y z) in cells: the box of the blocks holding matter (skip distance 0),
-    empty (lo = hi = 0) where there is none."""
-    box = np.zeros(6, np.int64)
-    _box_of(coarse, shift, tuple(int(n) for n in shape), box)
-    return box
-
-
 @jit_inline
 def _clampi(value, lo, hi):
     return lo if value < lo else (hi if value > hi else value)
@@ -348,57 +340,52 @@ def _tile_start(coarse, shift, box, p, c, e):
     return safe
 
 
-@jit_inline
-def _render_band(grid, coarse, shift, box, shadows, cam, rot, f, cx, cy, light, colors, table,
-                 background, band, rgb, depth, labels) -> None:
-    """The pixels of one band of tiles (rows ``band * TILE`` on) of one world's frame."""
-    h, w = depth.shape
-    px, py, pz = cam[0], cam[1], cam[2]
-    v0 = band * TILE
-    v1 = min(v0 + TILE, h)
-    for u0 in range(0, w, TILE):
-        u1 = min(u0 + TILE, w)
-        # the tile's directions: a centre and half-widths per world axis
-        ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
-        hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
-        centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
-                  rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
-                  rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
-        half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
-                abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
-                abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
-        t_start = _tile_start(coarse, shift, box, cam, centre, half)
-        for v in range(v0, v1):
-            oy = (v - cy) / f
-            for u in range(u0, u1):
-                ox = (u - cx) / f
-                # world direction (optical z = 1 metre), in cells per metre
-                dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
-                dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
-                dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-                t, e, normal, i, j, k = _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz,
-                                              t_start)
-                labels[v, u] = e
-                depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
-                lit = False
-                if e != 0 and normal != 0:
-                    lit = _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light)
-                shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
-
-
 @jit_parallel
 def _render(grids, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, light, colors,
-            table, background, order, rgb, depth, labels) -> None:
+            table, background, order, rgbs, depths, labelss) -> None:
     """The frames of the worlds ``b`` with ``todo[b]`` (all arrays stacked on a first axis of
     B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world metres to cells): the
-    bands of tiles of every world share out over the threads, world after world."""
+    bands of tiles of every world share out over the threads, world after world. (One body,
+    no helper per band: a helper is one more function to compile cold.)"""
     bands = order.size
+    h, w = depths.shape[1], depths.shape[2]
     for job in prange(grids.shape[0] * bands):
         b = job // bands
-        if todo[b]:
-            _render_band(grids[b], coarse[b], shift, boxes[b], shadows[b], cams[b], rots[b], f,
-                         cx, cy, light, colors, table, background, order[job % bands], rgb[b],
-                         depth[b], labels[b])
+        if not todo[b]:
+            continue
+        grid, field, box, cam, rot = grids[b], coarse[b], boxes[b], cams[b], rots[b]
+        rgb, depth, labels, shadow = rgbs[b], depths[b], labelss[b], shadows[b]
+        px, py, pz = cam[0], cam[1], cam[2]
+        v0 = order[job % bands] * TILE
+        v1 = min(v0 + TILE, h)
+        for u0 in range(0, w, TILE):
+            u1 = min(u0 + TILE, w)
+            # the tile's directions: a centre and half-widths per world axis
+            ocx, ocy = (0.5 * (u0 + u1 - 1) - cx) / f, (0.5 * (v0 + v1 - 1) - cy) / f
+            hox, hoy = 0.5 * (u1 - 1 - u0) / f, 0.5 * (v1 - 1 - v0) / f
+            centre = (rot[0, 0] * ocx + rot[0, 1] * ocy + rot[0, 2],
+                      rot[1, 0] * ocx + rot[1, 1] * ocy + rot[1, 2],
+                      rot[2, 0] * ocx + rot[2, 1] * ocy + rot[2, 2])
+            half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
+                    abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
+                    abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
+            t_start = _tile_start(field, shift, box, cam, centre, half)
+            for v in range(v0, v1):
+                oy = (v - cy) / f
+                for u in range(u0, u1):
+                    ox = (u - cx) / f
+                    # world direction (optical z = 1 metre), in cells per metre
+                    dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
+                    dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
+                    dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
+                    t, e, normal, i, j, k = _cast(grid, field, shift, box, px, py, pz, dx, dy,
+                                                  dz, t_start)
+                    labels[v, u] = e
+                    depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
+                    lit = False
+                    if e != 0 and normal != 0:
+                        lit = _lit(grid, field, shift, box, shadow, i, j, k, normal, light)
+                    shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
 
 
 #: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
@@ -407,50 +394,51 @@ KEEP, COMPARE, DERIVE = 0, 1, 2
 
 
 @jit
-def _same(a, b) -> bool:
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            for k in range(a.shape[2]):
-                if a[i, j, k] != b[i, j, k]:
-                    return False
-    return True
-
-
-@jit
-def _box_of(coarse, shift, shape, box) -> None:
-    """``box`` := :func:`matter_box` of ``coarse`` (without numpy's nonzero and its arrays)."""
-    lo = [coarse.shape[0], coarse.shape[1], coarse.shape[2]]
-    hi = [-1, -1, -1]
-    for b in range(coarse.shape[0]):
-        for c in range(coarse.shape[1]):
-            for d in range(coarse.shape[2]):
-                if coarse[b, c, d] == 0:
-                    lo[0], lo[1], lo[2] = min(lo[0], b), min(lo[1], c), min(lo[2], d)
-                    hi[0], hi[1], hi[2] = max(hi[0], b), max(hi[1], c), max(hi[2], d)
-    if hi[0] < 0:
-        box[:] = 0
-        return
-    for a in range(3):
-        box[a] = lo[a] << shift
-        box[a + 3] = min((hi[a] + 1) << shift, shape[a])
-
-
-@jit_parallel
-def _prepare(grids, copies, coarse, shift, boxes, shadows, check, changed) -> None:
+def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed) -> None:
     """Bring each world's derived data (skip field, box of matter, shadow bytes) up to date
     with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE); ``copies[b]`` (COMPARE only)
-    is the grid they were derived from. ``changed[b]``: they were derived anew."""
-    for b in prange(grids.shape[0]):
-        grid = grids[b]
-        if check[b] == KEEP or (check[b] == COMPARE and _same(grid, copies[b])):
+    is the grid they were derived from, flat like ``flat[b]`` (the grid's cells in order;
+    ``shadows`` are flat too). ``changed[b]``: they were derived anew. One serial function of plain
+    loops: for a small world this takes microseconds, and every helper or parallel loop would
+    add to the renderer's cold compile."""
+    cells = flat.shape[1]
+    nx, ny, nz = grids.shape[1], grids.shape[2], grids.shape[3]
+    for b in range(grids.shape[0]):
+        if check[b] == KEEP:
             changed[b] = False
             continue
-        changed[b] = True
         if check[b] == COMPARE:
-            copies[b][:] = grid
-        _skip_field(grid, shift, coarse[b])
-        _box_of(coarse[b], shift, grid.shape, boxes[b])
-        shadows[b][:] = 0
+            diff = 0  # one pass, no early exit: it vectorises
+            for n in range(cells):
+                diff |= flat[b, n] ^ copies[b, n]
+            if diff == 0:
+                changed[b] = False
+                continue
+            for n in range(cells):
+                copies[b, n] = flat[b, n]
+        changed[b] = True
+        for n in range(shadows.shape[1]):
+            shadows[b, n] = 0
+        field = coarse[b]
+        _skip_field(grids[b], shift, field)
+        # the box of the blocks holding matter (distance 0), empty (all 0) where none does
+        cx, cy, cz = field.shape
+        lx, ly, lz, hx, hy, hz = cx, cy, cz, -1, -1, -1
+        for i in range(cx):
+            for j in range(cy):
+                for k in range(cz):
+                    if field[i, j, k] == 0:
+                        lx, ly, lz = min(lx, i), min(ly, j), min(lz, k)
+                        hx, hy, hz = max(hx, i), max(hy, j), max(hz, k)
+        box = boxes[b]
+        if hx < 0:
+            for a in range(6):
+                box[a] = 0
+        else:
+            box[0], box[1], box[2] = lx << shift, ly << shift, lz << shift
+            box[3] = min((hx + 1) << shift, nx)
+            box[4] = min((hy + 1) << shift, ny)
+            box[5] = min((hz + 1) << shift, nz)
 
 
 def spread_rows(h: int) -> np.ndarray:
@@ -490,7 +478,7 @@ class BatchRenderer:
         count, cells = shape[0], shape[1:]
         block = 1 << COARSE_SHIFT
         self._compare = int(np.prod(cells)) <= COMPARE_MAX_CELLS
-        self._copies = np.zeros(shape if self._compare else (count, 1, 1, 1), np.uint8)
+        self._copies = np.zeros((count, int(np.prod(cells)) if self._compare else 1), np.uint8)
         self._coarse = np.zeros((count, *(-(-n // block) for n in cells)), np.uint8)
         self._boxes = np.zeros((count, 6), np.int64)
         self._shadows = np.zeros(shape, np.uint8)
@@ -536,16 +524,18 @@ class BatchRenderer:
                       labels=None):
         """:meth:`render` with cameras in cells; ``check[b]`` as :func:`_prepare` takes it
         (COMPARE where the data are not held becomes DERIVE)."""
+        count = grids.shape[0]
         if self._shape != grids.shape:
             self._allocate(grids.shape)
         if not self._compare:
             check[check == COMPARE] = DERIVE
         check[~self._known] = DERIVE
-        _prepare(grids, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._shadows,
-                 check, self._changed)
+        # the flat grids, read only to compare (a view of a C-contiguous grid)
+        flat = grids.reshape(count, -1) if self._compare else self._copies
+        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
+                 self._shadows.reshape(count, -1), check, self._changed)
         self._known[:] = True
         k = intrinsics
-        count = grids.shape[0]
         colors = np.ascontiguousarray(colors, np.float32)
         if self._compare:
             # the last frames, kept: a world whose grid and camera did not change keeps its own
