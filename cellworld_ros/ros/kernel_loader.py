@@ -38,6 +38,7 @@ class KernelLoader:
         self._grid = probe_grid(world.grid)  # a corner: its type is what counts
         self._table, self._done, self._rest_done = table, done, rest_done
         self.ready = threading.Event()
+        self._loaded: set[str] = set()  # the parts run here
         self._thread = threading.Thread(target=self._load, name="cellworld_kernel", daemon=True)
         # compiling starts now, in processes of their own, while the node sets up
         self._workers = start_workers(self._grid, table, lower_after_stepping=True)
@@ -45,6 +46,18 @@ class KernelLoader:
     def start(self) -> None:
         """Load the kernels as the workers have them (on a thread of the loader's)."""
         self._thread.start()
+
+    def loaded(self, name: str) -> bool:
+        """Whether this loader has run part ``name`` (loaded, or failed: then it compiles
+        again where it is used, which reports the fault)."""
+        return name in self._loaded
+
+    def wait(self, name: str) -> None:
+        """Until the workers have part ``name`` in the cache (at once without workers): what
+        the node runs before the loader starts then loads instead of compiling a third time
+        beside them."""
+        if self._workers is not None:
+            self._workers.wait(name)
 
     def stop(self) -> None:
         """Kill the workers (a stop of the node: what they finished stays in the cache)."""
@@ -60,6 +73,7 @@ class KernelLoader:
         failures = []
         stepping_error: Exception | None = None
         for name, _, error in compile_parts(self._grid, self._table, self._workers):
+            self._loaded.add(name)
             if name in STEPPING:
                 stepping_error = stepping_error or error
                 if name != STEPPING[-1]:

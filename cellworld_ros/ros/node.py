@@ -44,6 +44,7 @@ from .agents import AgentPorts, spec_from_values
 from .allocator import keep_large_buffers
 from .brush import Brush
 from .faults import STEPPING, Faults
+from ..tools.precompile import CAMERA, CLOUD, STATE_HASH
 from .kernel_loader import KernelLoader
 from .middleware import use_node_profile
 from .outputs import Outputs
@@ -105,7 +106,8 @@ class CellworldNode(Node):
         self.outputs.add("clock", Clock, "/clock", LATCHED)
         self.outputs.add("diagnostics", DiagnosticArray, "/diagnostics", 10)
         self.cameras = CameraRig.declare(self, self.served.state)
-        self._camera_timers: dict = {}
+        self._camera_timers: dict = {}  # by rate
+        self._wired_cameras: set[str] = set()
         for name in self.cameras.names:
             self._wire_camera(name)
         world = self.served.state
@@ -152,6 +154,10 @@ class CellworldNode(Node):
         self.live = live_view.serve(self, self.config, self.served, self.outputs,
                                     lambda job: self.views.run("voxel_grid", job))
 
+        # the first world out needs the state hash and the cloud: the workers compile them
+        # first (a few seconds), and the node loads them instead of compiling them beside them
+        self._kernel.wait(STATE_HASH)
+        self._kernel.wait(CLOUD)
         self._publish_world_info()
         self._publish_clock()
         self._publish_points(force=True)
@@ -496,28 +502,54 @@ class CellworldNode(Node):
                              qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(PoseStamped, f"{base}/set_pose", self._timer(
             f"camera.{name}", lambda msg: self._set_pose(name, msg)), 10)
+        self._wired_cameras.add(name)
         self._start_camera_timer(name)
 
     def _start_camera_timer(self, name: str) -> None:
-        if name in self._camera_timers:
-            self.destroy_timer(self._camera_timers.pop(name))
-        self._camera_timers[name] = self.create_timer(
-            1.0 / self.cameras.states[name].settings.rate_hz,
-            self._timer(f"camera.{name}", lambda: self._render_camera(name)))
+        """(Re)start the camera timers after camera ``name`` was added or its rate changed:
+        one timer per rate, ticking its cameras together, so that the frames they ask for
+        render in one batch from one copy of the world (with a timer each they tick at
+        scattered times, and nearly every batch held one frame)."""
+        for timer in self._camera_timers.values():
+            self.destroy_timer(timer)
+        by_rate: dict[float, list[str]] = {}
+        for camera, state in self.cameras.states.items():
+            if camera in self._wired_cameras:
+                by_rate.setdefault(state.settings.rate_hz, []).append(camera)
+        self._camera_timers = {rate: self.create_timer(
+            1.0 / rate, lambda names=names: self._tick_cameras(names))
+            for rate, names in by_rate.items()}
 
-    def _render_camera(self, name: str) -> None:
-        """A tick of camera ``name``: when due, ask for a frame; the view thread renders the
-        frames asked for, in batches that share one copy of the world (CameraRig)."""
+    def _tick_cameras(self, names: list[str]) -> None:
+        """A tick of the cameras ``names`` (of one rate): each that is due asks for a frame,
+        then one job renders them; an error in a camera's tick is that camera's fault."""
+        start = False
+        for name in names:
+            try:
+                start = self._render_camera(name) or start
+            except Exception as exc:  # noqa: BLE001 - a fault stops its camera, not the node
+                if self.context.ok():
+                    self._fault(f"camera.{name}", exc)
+        if start:
+            self._start_frames_job()
+
+    def _render_camera(self, name: str) -> bool:
+        """Camera ``name``'s part of a tick: when due, ask for a frame (the view thread renders
+        the frames asked for, in batches that share one copy of the world: CameraRig). True:
+        no job is queued or running to render it, the caller starts one."""
         if f"camera.{name}" in self.faults or self.cameras.waiting(name):
-            return  # stopped by a fault, or one frame at a time
+            return False  # stopped by a fault, or one frame at a time
+        if not self._kernel.loaded(CAMERA):
+            return False  # its kernel compiles in a worker: a compile here would hold numba's lock
         watched = any(self.outputs.subscribers(output_key(name, key))
                       for key, _, _, _ in camera_messages.IMAGES)
         with self.served.lock:
             version = self.served.version
         if not self.cameras.due(name, version, watched):
-            return
-        if not self.cameras.ask(name, version, self.config.frame_id):
-            return  # the job already queued or running renders it
+            return False
+        return self.cameras.ask(name, version, self.config.frame_id)
+
+    def _start_frames_job(self) -> None:
         colors, period = self.served.table.colors, self.config.step_period_s
 
         def scene():  # on the view thread: the shared copy of the world, taken now

@@ -26,17 +26,20 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 
 from ..core import ElementTable, Simulation, World, count_elements, state_hash
 from ..core import agents as bodies
-from ..core.jit import CACHE_DIR
+from ..core.jit import CACHE_DIR, source_hash
 from ..core.rules import TILE
 
 #: The parts stepping waits for (a step of a world with agents runs both kernels), first.
 STEP, AGENTS = "step kernel", "agents' step"
 STEPPING = (STEP, AGENTS)
+#: The parts a node's first world out needs, and its cameras'.
+STATE_HASH, CLOUD, CAMERA = "state hash", "cloud", "camera"
 
 
 def _step(grid: np.ndarray, table: ElementTable) -> None:
@@ -85,8 +88,8 @@ def _camera(grid: np.ndarray, table: ElementTable) -> None:
 
 #: (name, part), in the order a start needs them.
 PARTS: tuple[tuple[str, Callable[[np.ndarray, ElementTable], None]], ...] = (
-    (STEP, _step), (AGENTS, _agents), ("state hash", _summaries), ("cloud", _cloud),
-    ("voxel grid", _voxel_grid), ("camera", _camera))
+    (STEP, _step), (AGENTS, _agents), (STATE_HASH, _summaries), (CLOUD, _cloud),
+    ("voxel grid", _voxel_grid), (CAMERA, _camera))
 
 
 def probe_grid(grid: np.ndarray) -> np.ndarray:
@@ -95,11 +98,12 @@ def probe_grid(grid: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(grid[:8, :8, :8]).copy()
 
 
-#: The parts each worker process compiles, in this order: about equal CPU time each (the step
-#: kernel 16 s and the agents' step 8 s against the camera 17 s and the rest 4 s on this 2-core
-#: host: docs/performance.md, "Start-up").
-WORKERS: tuple[tuple[str, ...], ...] = ((STEP, AGENTS, "state hash"),
-                                        ("camera", "cloud", "voxel grid"))
+#: The parts each worker process compiles, in this order: about equal CPU time each (on this
+#: 2-core host the step kernel 15 s against the agents' step 8 s and the camera 6-13 s, the
+#: rest 4 s: docs/performance.md, "Start-up"), and the two kernels a step runs in two workers.
+#: The state hash and the cloud first: a node publishes its world with them before anything.
+WORKERS: tuple[tuple[str, ...], ...] = ((STATE_HASH, STEP, "voxel grid"),
+                                        (CLOUD, AGENTS, CAMERA))
 #: How often a worker looks whether the process that started it is still there.
 ORPHAN_CHECK_S = 0.2
 #: A worker's line on stdout when a part is in the cache: the prefix, name and seconds.
@@ -172,12 +176,23 @@ def _read_only(table: ElementTable) -> list[str]:
             and not getattr(table, f.name).flags.writeable]
 
 
+def _complete_mark() -> Path | None:
+    """The file that says every part is in the cache folder for these sources (written once
+    a run of every part succeeded): a start with it loads the parts without workers, whose own
+    start and loading from the cache would cost a warm start about a second of two cores."""
+    if CACHE_DIR is None:
+        return None
+    return Path(CACHE_DIR) / f"cellworld_parts_{source_hash()}"
+
+
 def start_workers(grid: np.ndarray, table: ElementTable,
                   lower_after_stepping: bool = False) -> Workers | None:
     """Workers compiling the parts of a start on ``grid`` and ``table`` into the kernel cache;
-    None where there is no cache folder to meet in or no process could be started (the parts
-    then compile in the calling process)."""
-    if CACHE_DIR is None:
+    None where there is no cache folder to meet in, the cache holds every part already
+    (:func:`_complete_mark`) or no process could be started (the parts then compile, or load,
+    in the calling process)."""
+    mark = _complete_mark()
+    if mark is None or mark.exists():
         return None
     try:
         return Workers(probe_grid(grid), table, CACHE_DIR, lower_after_stepping)
@@ -194,6 +209,7 @@ def compile_parts(grid: np.ndarray, table: ElementTable, workers: Workers | None
     runs here once its worker has put it in the cache (``seconds`` then counts the wait); the
     workers are stopped when the generator ends or is closed."""
     probe = probe_grid(grid)
+    failed = False
     try:
         for name, part in PARTS:
             start = time.perf_counter()
@@ -202,9 +218,16 @@ def compile_parts(grid: np.ndarray, table: ElementTable, workers: Workers | None
             try:
                 part(probe, table)
             except Exception as exc:  # noqa: BLE001 - reported; the node compiles it again at need
+                failed = True
                 yield name, time.perf_counter() - start, exc
                 continue
             yield name, time.perf_counter() - start, None
+        mark = _complete_mark()
+        if not failed and mark is not None:
+            try:
+                mark.touch()
+            except OSError:
+                pass  # workers again next time: slower, not wrong
     finally:
         if workers is not None:
             workers.stop()
