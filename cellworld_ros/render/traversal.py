@@ -130,8 +130,10 @@ def _slab(p, inv, step, lo, hi, t0, t1, entry, axis):
 
 
 @jit_inline
-def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
+def _cast(cells, ny, nz, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
     """First non-vacuum cell on the ray p + t d (t >= 0): (t, element, normal code, cell).
+    ``cells``: the grid's cells in order (x, then y, then z; ``ny`` x ``nz`` per x-slice), read
+    at a flat index that follows the walk (a multiply-add per step less than 3-d indexing).
 
     ``box`` (lo x y z, hi x y z, in cells) holds every cell with matter: the ray is clipped to
     it. element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
@@ -219,22 +221,26 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
             tmy = _next_boundary(j, sy, py, iy)
             tmz = _next_boundary(k, sz, pz, iz)
             fresh = False
+        n = (i * ny + j) * nz + k
         while True:
-            e = grid[i, j, k]
+            e = cells[n]
             if e != 0:
                 return t, e, normal, i, j, k
             if tmx <= tmy and tmx <= tmz:
                 t, i, normal = tmx, i + sx, -sx
+                n += sx * ny * nz
                 tmx += tdx
                 if (i >> shift) != bi or i >= hx0:
                     break
             elif tmy <= tmz:
                 t, j, normal = tmy, j + sy, -2 * sy
+                n += sy * nz
                 tmy += tdy
                 if (j >> shift) != bj or j >= hy0:
                     break
             else:
                 t, k, normal = tmz, k + sz, -3 * sz
+                n += sz
                 tmz += tdz
                 if (k >> shift) != bk or k >= hz0:
                     break
@@ -243,7 +249,7 @@ def _cast(grid, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
 
 
 @jit_inline
-def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
+def _lit(cells, ny, nz, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     """Whether the face ``normal`` of cell (i, j, k) sees the light: one shadow ray from the
     face's centre, remembered in ``shadows``. Of the two faces across an axis a at most one
     faces the light, so a byte per cell holds all: bit a: known, bit a + 3: lit."""
@@ -258,7 +264,8 @@ def _lit(grid, coarse, shift, box, shadows, i, j, k, normal, light) -> bool:
     hx = i + 0.5 + (s if a == 0 else 0.0)
     hy = j + 0.5 + (s if a == 1 else 0.0)
     hz = k + 0.5 + (s if a == 2 else 0.0)
-    blocker = _cast(grid, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2], 0.0)[1]
+    blocker = _cast(cells, ny, nz, coarse, shift, box, hx, hy, hz, light[0], light[1], light[2],
+                    0.0)[1]
     lit = blocker == 0
     # another thread may set another face's bits of this cell at once: a lost update only
     # means that face is cast again, never a wrong answer
@@ -341,19 +348,19 @@ def _tile_start(coarse, shift, box, p, c, e):
 
 
 @jit_parallel
-def _render(grids, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, light, colors,
-            table, background, order, rgbs, depths, labelss) -> None:
+def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, light,
+            colors, table, background, order, rgbs, depths, labelss) -> None:
     """The frames of the worlds ``b`` with ``todo[b]`` (all arrays stacked on a first axis of
     B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world metres to cells): the
     bands of tiles of every world share out over the threads, world after world. (One body,
     no helper per band: a helper is one more function to compile cold.)"""
     bands = order.size
     h, w = depths.shape[1], depths.shape[2]
-    for job in prange(grids.shape[0] * bands):
+    for job in prange(flats.shape[0] * bands):
         b = job // bands
         if not todo[b]:
             continue
-        grid, field, box, cam, rot = grids[b], coarse[b], boxes[b], cams[b], rots[b]
+        cells, field, box, cam, rot = flats[b], coarse[b], boxes[b], cams[b], rots[b]
         rgb, depth, labels, shadow = rgbs[b], depths[b], labelss[b], shadows[b]
         px, py, pz = cam[0], cam[1], cam[2]
         v0 = order[job % bands] * TILE
@@ -378,13 +385,14 @@ def _render(grids, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, l
                     dx = rot[0, 0] * ox + rot[0, 1] * oy + rot[0, 2]
                     dy = rot[1, 0] * ox + rot[1, 1] * oy + rot[1, 2]
                     dz = rot[2, 0] * ox + rot[2, 1] * oy + rot[2, 2]
-                    t, e, normal, i, j, k = _cast(grid, field, shift, box, px, py, pz, dx, dy,
-                                                  dz, t_start)
+                    t, e, normal, i, j, k = _cast(cells, ny, nz, field, shift, box, px, py, pz,
+                                                  dx, dy, dz, t_start)
                     labels[v, u] = e
                     depth[v, u] = np.float32(t) if e != 0 else np.float32(np.inf)
                     lit = False
                     if e != 0 and normal != 0:
-                        lit = _lit(grid, field, shift, box, shadow, i, j, k, normal, light)
+                        lit = _lit(cells, ny, nz, field, shift, box, shadow, i, j, k, normal,
+                                   light)
                     shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
 
 
@@ -530,8 +538,7 @@ class BatchRenderer:
         if not self._compare:
             check[check == COMPARE] = DERIVE
         check[~self._known] = DERIVE
-        # the flat grids, read only to compare (a view of a C-contiguous grid)
-        flat = grids.reshape(count, -1) if self._compare else self._copies
+        flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
         _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
                  self._shadows.reshape(count, -1), check, self._changed)
         self._known[:] = True
@@ -557,9 +564,9 @@ class BatchRenderer:
                    _or_new(depth, (count, k.height, k.width), np.float32),
                    _or_new(labels, (count, k.height, k.width), np.uint8))
         if todo.any():
-            _render(grids, self._coarse, COARSE_SHIFT, self._boxes, self._shadows, cams, rots,
-                    todo, k.f, k.cx, k.cy, LIGHT, colors, self._table, BACKGROUND,
-                    self._order(-(-k.height // TILE)), *out)
+            _render(flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
+                    self._boxes, self._shadows, cams, rots, todo, k.f, k.cx, k.cy, LIGHT, colors,
+                    self._table, BACKGROUND, self._order(-(-k.height // TILE)), *out)
         if not self._compare:
             return out
         # the kept frames stay the renderer's: the caller gets its own copy
