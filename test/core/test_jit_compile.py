@@ -1,0 +1,134 @@
+"""What keeps the kernels' first compile short (docs/performance.md, "Start-up"): a jitted
+helper compiles once for plain argument types, however many constants its callers pass; the
+parts of a start compile in worker processes that end when their parent does; a cache that holds
+every part starts no workers."""
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cellworld_ros.core import load_element_table
+from cellworld_ros.core import jit as presets
+from cellworld_ros.ros.paths import config_dir
+from cellworld_ros.tools import precompile
+
+
+def _uncached(function):
+    """A dispatcher of the presets' class, compiled afresh in every run (a cached caller would
+    load without compiling its helpers, and the test would see nothing)."""
+    return presets._PlainArguments(py_func=function, locals={},
+                                   targetoptions={"nopython": True, "nogil": True})
+
+
+@_uncached
+def _add(x, k):
+    return x + k
+
+
+@_uncached
+def _calls_with_constants(x):
+    return _add(x, 0) + _add(x, 1) + _add(x, -1) + _add(x, x)
+
+
+@_uncached
+def _pick(pair, i):
+    return pair[i]
+
+
+@_uncached
+def _mixed_tuple(x):
+    pair = (x, 1.5)  # an int and a float: only a constant index can be typed
+    return _pick(pair, 0) + _pick(pair, 1)
+
+
+def test_a_helper_called_with_constants_compiles_once():
+    assert _calls_with_constants(5) == 5 + 6 + 4 + 10
+    assert len(_add.signatures) == 1, _add.signatures
+
+
+def test_a_helper_that_needs_the_constant_still_gets_it():
+    assert _mixed_tuple(2) == 3.5
+
+
+#: Starts the workers on an empty cache, prints their process ids and ends at once (os._exit:
+#: no chance to stop them). A process that outlives it keeps the workers' output pipes open,
+#: so that a worker is not ended by a broken pipe at its first report instead.
+_PARENT = """
+import os, subprocess
+import numpy as np
+from cellworld_ros.core import load_element_table
+from cellworld_ros.ros.paths import config_dir
+from cellworld_ros.tools import precompile
+table = load_element_table(config_dir() / "elements.yaml")
+workers = precompile.start_workers(np.zeros((8, 8, 8), np.uint8), table)
+keeper = subprocess.Popen(["sleep", "60"], stdout=subprocess.DEVNULL,
+                          pass_fds=[p.stdout.fileno() for p in workers._processes])
+print(keeper.pid, *(p.pid for p in workers._processes), flush=True)
+os._exit(0)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_the_workers_end_when_their_parent_is_gone(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    # (the workers write to the parent's stderr: reading only its stdout's first line, the
+    # test does not wait for them to end)
+    parent = subprocess.Popen([sys.executable, "-c", _PARENT], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    keeper, *pids = (int(p) for p in parent.stdout.readline().split())
+    parent.wait(timeout=60)
+    assert len(pids) == len(precompile.WORKERS)
+    try:
+        deadline = time.time() + 5.0  # a compile takes tens of seconds; the check 0.2 s
+        while any(_alive(p) for p in pids) and time.time() < deadline:
+            time.sleep(0.05)
+        left = [p for p in pids if _alive(p)]
+        for pid in left:
+            os.kill(pid, 9)
+        assert not left, "a worker went on compiling after its parent was gone"
+    finally:
+        os.kill(keeper, 9)
+
+
+@pytest.fixture
+def table():
+    return load_element_table(config_dir() / "elements.yaml")
+
+
+def test_a_complete_run_marks_the_cache_and_the_next_start_needs_no_workers(
+        monkeypatch, tmp_path, table):
+    monkeypatch.setattr(precompile, "CACHE_DIR", tmp_path)
+    monkeypatch.setattr(precompile, "PARTS", (("one", lambda grid, table: None),
+                                              ("two", lambda grid, table: None)))
+    grid = np.zeros((8, 8, 8), np.uint8)
+    assert not precompile._complete_mark().exists()
+    assert [name for name, _, error in precompile.compile_parts(grid, table)
+            if error is None] == ["one", "two"]
+    assert precompile._complete_mark().exists()
+    workers = precompile.start_workers(grid, table)
+    if workers is not None:
+        workers.stop()
+    assert workers is None
+
+
+def test_a_failed_part_leaves_no_mark(monkeypatch, tmp_path, table):
+    def fails(grid, table):
+        raise RuntimeError("no")
+    monkeypatch.setattr(precompile, "CACHE_DIR", tmp_path)
+    monkeypatch.setattr(precompile, "PARTS", (("one", lambda grid, table: None),
+                                              ("two", fails)))
+    errors = [error for _, _, error in precompile.compile_parts(np.zeros((8, 8, 8), np.uint8),
+                                                                 table)]
+    assert errors[0] is None and isinstance(errors[1], RuntimeError)
+    assert not precompile._complete_mark().exists()
