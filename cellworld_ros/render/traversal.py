@@ -39,8 +39,8 @@ import numpy as np
 from numba import prange
 
 from ..core.jit import jit, jit_inline, jit_parallel
-from .camera import Intrinsics
-from .scene import Frame
+from .camera import Camera, Intrinsics
+from .scene import Frame, VoxelScene
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
 
 COARSE_SHIFT = 2  # 4^3 blocks
@@ -612,7 +612,7 @@ class TraversalRenderer:
             made = self._cameras[key] = (cam[None], rot[None])
         return made
 
-    def render(self, scene, camera):
+    def render(self, scene: VoxelScene, camera: Camera) -> Frame:
         key = (scene.version, scene.grid.shape)
         # the same version means the same grid; else the batch compares (small grids) or
         # derives anew
