@@ -348,22 +348,19 @@ def _tile_start(coarse, shift, box, p, c, e):
 
 
 @jit_parallel
-def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, todo, f, cx, cy, light,
-            colors, table, background, order, rgbs, depths, labelss) -> None:
-    """The frames of the worlds ``b`` with ``todo[b]`` (all arrays stacked on a first axis of
-    B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world metres to cells): the
-    bands of tiles of every world share out over the threads, world after world. (One body,
-    no helper per band: a helper is one more function to compile cold.)"""
-    bands = order.size
+def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy, light,
+            colors, table, background, rgbs, depths, labelss) -> None:
+    """The bands of tiles ``jobs[n]`` = (world b, band) of the worlds' frames (all arrays
+    stacked on a first axis of B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world
+    metres to cells), shared out over the threads in equal runs of jobs. (One body, no helper
+    per band: a helper is one more function to compile cold.)"""
     h, w = depths.shape[1], depths.shape[2]
-    for job in prange(flats.shape[0] * bands):
-        b = job // bands
-        if not todo[b]:
-            continue
+    for job in prange(jobs.shape[0]):
+        b = jobs[job, 0]
         cells, field, box, cam, rot = flats[b], coarse[b], boxes[b], cams[b], rots[b]
         rgb, depth, labels, shadow = rgbs[b], depths[b], labelss[b], shadows[b]
         px, py, pz = cam[0], cam[1], cam[2]
-        v0 = order[job % bands] * TILE
+        v0 = jobs[job, 1] * TILE
         v1 = min(v0 + TILE, h)
         for u0 in range(0, w, TILE):
             u1 = min(u0 + TILE, w)
@@ -563,10 +560,16 @@ class BatchRenderer:
             out = (_or_new(rgb, (count, k.height, k.width, 3), np.uint8),
                    _or_new(depth, (count, k.height, k.width), np.float32),
                    _or_new(labels, (count, k.height, k.width), np.uint8))
-        if todo.any():
+        worlds = np.flatnonzero(todo)
+        if worlds.size:
+            # (world, band) of every band to draw, world after world, each world's bands in
+            # bit-reversed order: the threads' equal shares hold equal work, whichever worlds
+            # kept their frames
+            order = self._order(-(-k.height // TILE))
+            jobs = np.stack([np.repeat(worlds, order.size), np.tile(order, worlds.size)], axis=1)
             _render(flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
-                    self._boxes, self._shadows, cams, rots, todo, k.f, k.cx, k.cy, LIGHT, colors,
-                    self._table, BACKGROUND, self._order(-(-k.height // TILE)), *out)
+                    self._boxes, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy, LIGHT, colors,
+                    self._table, BACKGROUND, *out)
         if not self._compare:
             return out
         # the kept frames stay the renderer's: the caller gets its own copy
