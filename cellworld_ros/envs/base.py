@@ -24,7 +24,9 @@ from ..core import ACTIONS, ElementTable, Simulation, World, load_element_table
 from ..core import agents as bodies
 from ..core.jit import threads_for
 from ..render.camera import Camera, Intrinsics, Pose, framing
+from ..render.mount import mounted_poses
 from ..render.renderers import make_renderer
+from ..render.traversal import BatchRenderer
 from ..render.scene import VoxelScene
 from ..ros.paths import config_dir
 from . import terrain
@@ -132,6 +134,7 @@ class CellworldEnv(gymnasium.Env):
         self.sim: Simulation | None = None
         self.goal: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
         self._renderer = None
+        self._camera_renderer: BatchRenderer | None = None  # the mounted cameras'
         self._episode = 0
         self._steps = 0
         self._score = np.zeros(agents)
@@ -262,14 +265,26 @@ class CellworldEnv(gymnasium.Env):
         observed): empty without them."""
         obs: dict[str, Any] = {}
         if CAMERA_OBSERVATIONS & set(self.observations):
-            frame = self._render(self._mounted_camera(name))
+            # the batch renderer with a batch of one: the camera's pose straight from the
+            # agent's row, and the frame kept where neither the grid nor the pose changed
+            # (each frame the traversal renderer's of the mounted camera, bit for bit)
+            if self._camera_renderer is None:
+                self._camera_renderer = BatchRenderer()
+            w = self.sim.world
+            a = w.agents.index(name)
+            positions, rotations = mounted_poses(w.agents.ints[a:a + 1], w.voxel_size,
+                                                 w.origin)
+            with threads_for(w.grid.size):
+                rgb, depth, labels = self._camera_renderer.render(
+                    w.grid[None], positions, rotations, self.camera, w.origin, w.voxel_size,
+                    self.table.colors)
             if "rgb" in self.observations:
-                obs["rgb"] = frame.rgb
+                obs["rgb"] = rgb[0]
             if "depth" in self.observations:
                 # no hit (+inf) reads as the farthest depth the space allows
-                obs["depth"] = np.minimum(frame.depth, self._max_depth).astype(np.float32)
+                obs["depth"] = np.minimum(depth[0], self._max_depth).astype(np.float32)
             if "labels" in self.observations:
-                obs["labels"] = frame.labels
+                obs["labels"] = labels[0]
         return obs
 
     def info(self, index: int) -> dict[str, Any]:
@@ -323,11 +338,6 @@ class CellworldEnv(gymnasium.Env):
                 state["goal"] = spaces.Box(0, longest, (6,), np.int64)
             out["state"] = spaces.Dict(state)
         return spaces.Dict(out)
-
-    def _mounted_camera(self, name: str) -> Camera:
-        from ..render.mount import mounted_pose  # the agent model's camera mount
-        w = self.sim.world
-        return Camera(self.camera, mounted_pose(self.sim.agent(name), w.voxel_size, w.origin))
 
     def _render(self, camera: Camera):
         if self._renderer is None:
