@@ -14,6 +14,7 @@ import queue
 from concurrent.futures import Future
 from typing import Any, Callable
 
+from rclpy.clock import Clock
 from rclpy.node import Node
 
 
@@ -26,11 +27,11 @@ class ExecutorClosed(RuntimeError):
 
 
 class ExecutorBridge:
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, clock: Clock | None = None) -> None:
         self._queue: queue.SimpleQueue[tuple[Callable[[], Any], Future]] = queue.SimpleQueue()
         self._closed = False
         self._node = node
-        self._timer = node.create_timer(WAKE_PERIOD_S, self._drain)
+        self._timer = node.create_timer(WAKE_PERIOD_S, self._drain, clock=clock)
         self._timer.cancel()
         self._logger = node.get_logger()
 

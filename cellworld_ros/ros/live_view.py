@@ -37,6 +37,7 @@ from foxglove.messages import (FrameTransform, FrameTransforms, PackedElementFie
 from foxglove.websocket import Capability, ServerListener
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
@@ -165,7 +166,11 @@ class LiveView:
                  step_period_s: float = 0.05,
                  background: Callable[[Callable[[], None]], None] | None = None) -> None:
         self.node = node
-        self.bridge = ExecutorBridge(node)
+        # The live view's timers (wake-up, time flush, latched sends, resends) keep wall time,
+        # not the world's: on a steady clock of their own. That also keeps the node's clock
+        # under the 8 timers beyond which rclpy's events executor warns at every start.
+        self.clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.bridge = ExecutorBridge(node, self.clock)
         self.context = foxglove.Context()
         self._prefix = node.get_fully_qualified_name() + "."
         self._mirrors: dict[int, _Mirror] = {}  # by channel id
@@ -195,12 +200,15 @@ class LiveView:
         self._resends: dict[int, tuple[Any, Resends]] = {
             channel.id(): (channel, Resends()) for channel in (self.voxels, self.frames)}
         self.server = server_factory(_Listener(self))
-        self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time)
+        self._time_timer = node.create_timer(1.0 / TIME_RATE_HZ, self._flush_time,
+                                             clock=self.clock)
         self._latched_due: deque[tuple[int, int | None]] = deque()  # (channel, client or all)
-        self._latched_timer = node.create_timer(LATCHED_PERIOD_S, self._send_next_latched)
+        self._latched_timer = node.create_timer(LATCHED_PERIOD_S, self._send_next_latched,
+                                                clock=self.clock)
         self._latched_timer.cancel()
         self._time_timer.cancel()
-        self._resend_timer = node.create_timer(RESEND_CHECK_S, self._resend_quiet)
+        self._resend_timer = node.create_timer(RESEND_CHECK_S, self._resend_quiet,
+                                               clock=self.clock)
         node.add_post_set_parameters_callback(self._parameters_changed)
 
     @classmethod

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import String
 
-from cellworld_ros.client import NODE_COMMAND, ROOT, NodeProcess
+from cellworld_ros.client import NODE_COMMAND, ROOT, NodeProcess, free_port
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -26,6 +26,17 @@ def test_signal_during_stepping_exits_zero_without_traceback(sig):
         out = node.output()
         assert code == 0, out
         assert "Traceback" not in out and "Error" not in out, out
+
+
+def test_default_configuration_starts_without_rclpy_warnings():
+    """What ./dev run starts (its agent, cameras and the live view on) logs no warning of
+    rclpy's events executor about the number of timers on one clock (it warns at 8)."""
+    with NodeProcess({"live_view_port": free_port()},
+                     params_file=ROOT / "config" / "cellworld.yaml") as node:
+        time.sleep(2.0)  # the executor takes the node's timers when it starts spinning
+        out = node.output()
+    assert "number of timers" not in out, out
+    assert "Traceback" not in out, out
 
 
 def run_node(*args, timeout=120):
