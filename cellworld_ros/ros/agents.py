@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import yaml
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
+from geometry_msgs.msg import Point, Pose, Quaternion, Transform, TransformStamped, Twist, Vector3
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
@@ -58,6 +58,19 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: cmd_vel: best effort, so that reliable and best-effort controllers are both heard.
 COMMANDS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: ``/tf`` as tf2's dynamic broadcaster has it (reliable, volatile, 100 deep).
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+TF_KEY = "agents.tf"
+
+
+def tf_message_type():
+    """tf2_msgs/TFMessage where it can be imported (a full ROS install), else None: the
+    ROS wheels on PyPI have no tf2_msgs, and there the frames go on the live view only."""
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return None
+    return TFMessage
 
 #: (forward, lateral) in 1/65536 cell per step, turn in 1/65536 turn per step, jump.
 Command = tuple[int, int, int, bool]
@@ -267,6 +280,14 @@ def odometry(state, previous_yaw: float, origin, voxel_size: float, step_period_
     return msg
 
 
+def transform_of(odom: Odometry) -> TransformStamped:
+    """The ``/tf`` transform of an odometry message: its frame to its child, at its pose."""
+    p = odom.pose.pose.position
+    return TransformStamped(header=odom.header, child_frame_id=odom.child_frame_id,
+                            transform=Transform(translation=Vector3(x=p.x, y=p.y, z=p.z),
+                                                rotation=odom.pose.pose.orientation))
+
+
 def base_frame(name: str) -> str:
     return f"{name}/base_link"
 
@@ -315,6 +336,9 @@ class AgentPorts:
         node.create_service(SetParametersAtomically, "~/remove_agent",
                             wrap(self._refusing("remove_agent", self._remove)))
         node.create_timer(ODOM_PERIOD_S, self._odom_tick)
+        self._tf = tf_message_type()
+        if self._tf is not None:
+            node.outputs.add(TF_KEY, self._tf, "/tf", TF_QOS)
         self.sync()
 
     # -- plumbing --------------------------------------------------------------------------
@@ -471,9 +495,11 @@ class AgentPorts:
     def _publish_odom(self, name: str, state) -> None:
         agent = self.agents[name]
         world, config = self._served.state, self.node.config
-        self.node.outputs.publish(_key(name, "odom"), odometry(
-            state, agent.yaw, world.origin, world.voxel_size, config.step_period_s,
-            config.frame_id, messages.sim_time(world.step, config.step_period_s)))
+        odom = odometry(state, agent.yaw, world.origin, world.voxel_size, config.step_period_s,
+                        config.frame_id, messages.sim_time(world.step, config.step_period_s))
+        self.node.outputs.publish(_key(name, "odom"), odom)
+        if self._tf is not None:
+            self.node.outputs.publish(TF_KEY, self._tf(transforms=[transform_of(odom)]))
         agent.yaw, agent.odom_at = state.yaw, time.monotonic()
 
     def _odom_tick(self) -> None:
