@@ -111,14 +111,8 @@ def test_vector_env_matches_single_envs_world_by_world(task, observations):
     for t in range(STEPS + 1):
         if t:
             obs, rewards, terminated, truncated, infos = envs.step(actions[t - 1])
-        want: dict = {}
-        for i, run in enumerate(expected):
-            single, reward, term, trunc, digest, info = run[t]
-            where = f"{task}, world {i}, step {t}"
-            _assert_obs_equal(obs, i, single, where)
-            want = envs.unwrapped._add_info(want, info, i)
         # the infos first: the envs property below says every tool afresh
-        _assert_infos_equal(infos, want, f"{task}, step {t}")
+        _assert_step_as_singles(envs.unwrapped, obs, infos, expected, t, task)
         worlds = envs.unwrapped.envs  # brought up to date with the batch (step counters)
         for i, run in enumerate(expected):
             single, reward, term, trunc, digest, info = run[t]
@@ -130,6 +124,17 @@ def test_vector_env_matches_single_envs_world_by_world(task, observations):
                 resets += bool(run[t - 1][2] or run[t - 1][3])  # world i reset at step t
     assert resets >= WORLDS  # the comparison ran past a reset in every world
     envs.close()
+
+
+def _assert_step_as_singles(vector, obs, infos, expected, t: int, task: str) -> None:
+    """At step ``t`` each world's observation is its single env's, and the infos are
+    Gymnasium's merge of the single envs' infos."""
+    want: dict = {}
+    for i, run in enumerate(expected):
+        single, *_, info = run[t]
+        _assert_obs_equal(obs, i, single, f"{task}, world {i}, step {t}")
+        want = vector._add_info(want, info, i)
+    _assert_infos_equal(infos, want, f"{task}, step {t}")
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -148,17 +153,14 @@ def test_vector_env_scores_every_task_as_single_envs_do_on_two_threads(task):
     for t in range(SCRIPTED_STEPS + 1):
         if t:
             obs, rewards, terminated, truncated, infos = envs.step(actions[t - 1])
-        want: dict = {}
+        _assert_step_as_singles(vector, obs, infos, expected, t, task)
         for i, run in enumerate(expected):
-            single, reward, term, trunc, digest, info = run[t]
-            where = f"{task}, world {i}, step {t}"
-            _assert_obs_equal(obs, i, single, where)
-            want = vector._add_info(want, info, i)
+            _, reward, term, trunc, _, _ = run[t]
             if t:
-                assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc), where
+                assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc), \
+                    f"{task}, world {i}, step {t}"
                 scored += reward != 0
                 ended += term or trunc
-        _assert_infos_equal(infos, want, f"{task}, step {t}")
     for i, run in enumerate(expected):
         assert vector.envs[i].sim.state_hash() == run[-1][4], f"{task}, world {i}"
     assert scored and ended, f"{task}: the play scored {scored} times and ended {ended}"
