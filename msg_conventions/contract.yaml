@@ -20,6 +20,10 @@ publishes:
   # an agent, scout (agents.md); each agent <n> has the same two topics
   - {name: /cellworld/agents/scout/odom, type: nav_msgs/msg/Odometry, reliability: reliable, durability: volatile, depth: 10}
   - {name: /cellworld/agents/scout/state, type: std_msgs/msg/String, reliability: reliable, durability: transient_local, depth: 1}
+# Only where the module named can be imported (a full ROS install; the PyPI wheels have no
+# tf2_msgs): each agent's frame on /tf as tf2's broadcaster sends it (agents.md).
+publishes_where_importable:
+  - {name: /tf, type: tf2_msgs/msg/TFMessage, reliability: reliable, durability: volatile, depth: 100, module: tf2_msgs}
 subscribes:
   - {name: /cellworld/camera/main/set_pose, type: geometry_msgs/msg/PoseStamped}
   - {name: /cellworld/agents/scout/cmd_vel, type: geometry_msgs/msg/Twist}

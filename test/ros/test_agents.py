@@ -206,7 +206,8 @@ BAD_SPAWNS = [
     ({"name": "9lives", "position": [0.55, 0.55, 0.0]}, "not valid"),
     ({"name": "bad/name", "position": [0.55, 0.55, 0.0]}, "not valid"),
     ({"name": "walker", "position": [0.55, 0.55, 0.0]}, "exists"),
-    ({"name": "bad", "position": [0.25, 0.25, 0.0]}, "agent"),  # walker's body is there
+    # walker's body is there
+    ({"name": "bad", "position": [0.25, 0.25, 0.0]}, "holds agent; every body cell must be vacuum"),
     ({"name": "bad", "position": [5.0, 5.0, 0.0]}, "outside"),
     ({"position": [0.55, 0.55, 0.0]}, "needs name"),
     ({"name": "bad"}, "needs position"),
@@ -232,7 +233,7 @@ def test_bad_requests_are_refused_with_the_reason(node, client):
         r = client.edit(dig, **params)
         assert not r.successful and reason in r.reason, (params, r.reason)
     r = client.edit("/cellworld/agents/walker/place", element="lava")
-    assert not r.successful and "lava" in r.reason, r.reason
+    assert not r.successful and "carries no lava" in r.reason, r.reason
     time.sleep(0.3)
     assert len(edits) == before  # a refusal is no edit
     assert diagnostics(client)["ledger_balanced"] == "True"

@@ -1,5 +1,6 @@
 """The live node's graph, as another process sees it, is msg_conventions/contract.yaml."""
 
+import importlib.util
 import time
 
 import yaml
@@ -12,6 +13,10 @@ CONTRACT = yaml.safe_load((ROOT / "msg_conventions" / "contract.yaml").read_text
 RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
 DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
               DurabilityPolicy.VOLATILE: "volatile"}
+#: What the node publishes here: the contract's topics, and those of its optional ones whose
+#: module can be imported in this environment.
+PUBLISHES = CONTRACT["publishes"] + [
+    t for t in CONTRACT["publishes_where_importable"] if importlib.util.find_spec(t["module"])]
 
 
 def test_node_graph_matches_the_contract(client):
@@ -20,7 +25,7 @@ def test_node_graph_matches_the_contract(client):
                       "agents.scout.position": [0.525, 0.525, 0.05]}):
         node = client.node
         expected_topics = {(t["name"], t["type"]) for t in
-                           CONTRACT["publishes"] + CONTRACT["standard_publishes"]}
+                           PUBLISHES + CONTRACT["standard_publishes"]}
         expected_services = {(s["name"], s["type"]) for s in
                              CONTRACT["services"] + CONTRACT["standard_services"]}
         deadline = time.time() + 15
@@ -42,7 +47,7 @@ def test_node_graph_matches_the_contract(client):
             "cellworld", "/") for t in types}
         expected_subscriptions = {(s["name"], s["type"]) for s in CONTRACT.get("subscribes", [])}
         assert expected_subscriptions <= subscriptions
-        for topic in CONTRACT["publishes"]:
+        for topic in PUBLISHES:
             infos = [i for i in node.get_publishers_info_by_topic(topic["name"])
                      if i.node_name == "cellworld"]
             assert len(infos) == 1, topic["name"]
@@ -53,6 +58,7 @@ def test_node_graph_matches_the_contract(client):
 
 def test_every_contract_entry_is_documented():
     pages = "".join(p.read_text() for p in (ROOT / "msg_conventions").glob("*.md"))
-    for entry in CONTRACT["publishes"] + CONTRACT["services"] + CONTRACT.get("subscribes", []):
+    for entry in (CONTRACT["publishes"] + CONTRACT["publishes_where_importable"]
+                  + CONTRACT["services"] + CONTRACT.get("subscribes", [])):
         short = entry["name"].replace("/cellworld/", "~/")
         assert short in pages or entry["name"] in pages, f"{entry['name']} is not documented"
