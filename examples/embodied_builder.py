@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 import numpy as np
 import rclpy
@@ -25,32 +24,23 @@ import yaml
 from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image, PointCloud2
+from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
+from world_watcher import LATCHED, WorldWatcher
+
 NAME, CAMERA = "builder", "builder_eye"
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-POINT = np.dtype({"names": ["x", "y", "z", "element"], "formats": ["<f4", "<f4", "<f4", "u1"],
-                  "offsets": [0, 4, 8, 16], "itemsize": 20})
 LOAD = 8  # cells of sand to carry to the pile
 SPEED, TURN = 0.3, 1.0  # m/s, rad/s
 
 
-class Builder(Node):
+class Builder(WorldWatcher):
     def __init__(self) -> None:
         super().__init__("embodied_builder")
-        self.info: dict | None = None
-        self.cloud: np.ndarray | None = None
         self.odom: Odometry | None = None
         self.state: dict | None = None
         self.labels: np.ndarray | None = None
         base = f"/cellworld/agents/{NAME}"
-        self.create_subscription(String, "/cellworld/world_info", self._on_info, LATCHED)
-        self.create_subscription(PointCloud2, "/cellworld/points", self._on_cloud, LATCHED)
         self.create_subscription(Odometry, f"{base}/odom", self._on_odom, 10)
         self.create_subscription(String, f"{base}/state", self._on_state, LATCHED)
         self.create_subscription(Image, f"/cellworld/camera/{CAMERA}/labels/image_raw",
@@ -59,12 +49,6 @@ class Builder(Node):
         self.tools = {name: self.create_client(SetParametersAtomically, f"/cellworld/{name}")
                          for name in ("spawn", "spawn_agent", "remove_agent",
                                       f"agents/{NAME}/dig", f"agents/{NAME}/place")}
-
-    def _on_info(self, msg: String) -> None:
-        self.info = yaml.safe_load(msg.data)
-
-    def _on_cloud(self, msg: PointCloud2) -> None:
-        self.cloud = np.frombuffer(bytes(msg.data), POINT)
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odom = msg
@@ -80,25 +64,7 @@ class Builder(Node):
         client = self.tools[service]
         if not client.wait_for_service(timeout_sec=10.0):
             raise RuntimeError(f"no service /cellworld/{service}")
-        request = SetParametersAtomically.Request(
-            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in params.items()])
-        future = client.call_async(request)
-        # spin_once in a loop, not spin_until_future_complete(timeout_sec=...): in rclpy 7.1.6
-        # that one gets slower with every call on the same executor (4 ms to 17 ms in 300 calls)
-        while not future.done():
-            rclpy.spin_once(self, timeout_sec=0.05)
-        result = future.result().result
-        if not result.successful:
-            raise RuntimeError(result.reason)
-        return result.reason
-
-    def wait(self, condition, timeout: float) -> bool:
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            rclpy.spin_once(self, timeout_sec=0.05)
-            if condition():
-                return True
-        return False
+        return self.request(client, **params)
 
     def drive(self, forward: float = 0.0, turn: float = 0.0) -> None:
         self.cmd_vel.publish(Twist(linear=Vector3(x=forward), angular=Vector3(z=turn)))
