@@ -21,28 +21,13 @@ from numba import prange
 from . import agents as bodies
 from .elements import ElementTable
 from .errors import EditError
-from .jit import jit, jit_parallel
+from .jit import jit_parallel
 from .kernels import agents as agent_kernel
 from .kernels import margolus
 from .partition import _keeps
 from .rng import DOMAIN_BLOCK, step_key
 from .rules import TILE
 from .simulation import Simulation
-
-
-@jit
-def _step_world_serial(grid, offsets, key, tables, stable, dirty, use_stable, counts,
-                       paths) -> None:
-    """margolus.step_world with one worker, without its parallel region: the batch's threads
-    share out the worlds, and a parallel region inside each (nested) kept both cores spinning
-    (38 ms a step of 16 worlds on 2 threads against 0.37 ms on one). The same groups in the
-    same order as step_world's one worker takes them."""
-    flat = grid.reshape(-1)
-    leftover = np.empty(margolus._blocks_on(grid.shape[2], offsets[2]) + 4, dtype=np.int64)
-    touched = np.zeros(stable.shape[2], dtype=np.uint16)
-    for g in range(margolus.GROUPS):
-        margolus._step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
-                             grid.shape, key, tables, counts, paths)
 
 
 @jit_parallel
@@ -66,8 +51,9 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
         ox, oy, oz = offsets[b, 0], offsets[b, 1], offsets[b, 2]
         nx, ny, nz = grid.shape
         blocks[b] += ((nx + ox + 1) // 2) * ((ny + oy + 1) // 2) * ((nz + oz + 1) // 2)
-        _step_world_serial(grid, (ox, oy, oz), step_key(seeds[b], steps[b], DOMAIN_BLOCK),
-                           tables, stable[b], dirty[b], use_stable, counts[b], paths[b])
+        margolus.step_world_serial(grid, (ox, oy, oz),
+                                   step_key(seeds[b], steps[b], DOMAIN_BLOCK), tables,
+                                   stable[b], dirty[b], use_stable, counts[b], paths[b])
         if use_stable:
             margolus.settle_tiles(stable[b], dirty[b], 1 << (ox + 2 * oy + 4 * oz))
         step = steps[b] + 1

@@ -776,6 +776,21 @@ def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, pa
                 g = lo + fetch_add(taken, share * line)
 
 
+
+@jit
+def step_world_serial(grid, offsets, key, tables, stable, dirty, use_stable, counts,
+                      paths) -> None:
+    """:func:`step_world` with one worker and no parallel region, for a caller that shares out
+    whole worlds over the threads itself (core/batch.py): a parallel region nested inside
+    that one kept both cores spinning (38 ms a step of 16 worlds on 2 threads against 0.37 ms
+    on one). The same groups in the same order as step_world's one worker takes them."""
+    flat = grid.reshape(-1)
+    leftover = np.empty(_blocks_on(grid.shape[2], offsets[2]) + 4, dtype=np.int64)
+    touched = np.zeros(stable.shape[2], dtype=np.uint16)
+    for g in range(GROUPS):
+        _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets, grid.shape,
+                    key, tables, counts, paths)
+
 @jit
 def settle_tiles(stable, dirty, pbit: int) -> None:
     """After a step under partition bit ``pbit``: dirty tiles forget, the others learn ``pbit``."""
