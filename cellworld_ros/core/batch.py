@@ -76,36 +76,9 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
 @jit_parallel
 def observe_batch(grids, ints, k: int, wall: int, out) -> None:
     """``kernels.agents.observe_voxels`` of agent 0 of every world into ``out[b]`` (B, k, k,
-    k): the same cells, copied a column of z at a time where the column lies inside."""
-    nz = grids.shape[3]
-    half = k // 2
+    k), the worlds shared out over the threads."""
     for b in prange(grids.shape[0]):
-        grid = grids[b]
-        row = ints[b, 0]
-        q = agent_kernel.front_quadrant(row[agent_kernel.YAW])
-        fx, fy = (1, 0) if q == 0 else (0, 1) if q == 1 else (-1, 0) if q == 2 else (0, -1)
-        lx, ly = -fy, fx
-        ci = row[agent_kernel.X] + (row[agent_kernel.W] - 1) // 2
-        cj = row[agent_kernel.Y] + (row[agent_kernel.D] - 1) // 2
-        ck = row[agent_kernel.Z] + (row[agent_kernel.H] - 1) // 2
-        # the w of the view that lie inside on z: the same for every column
-        w0 = max(0, half - ck)
-        w1 = min(k, nz + half - ck)
-        for u in range(k):
-            for v in range(k):
-                i = ci + (u - half) * fx + (v - half) * lx
-                j = cj + (u - half) * fy + (v - half) * ly
-                column = out[b, u, v]
-                if 0 <= i < grids.shape[1] and 0 <= j < grids.shape[2] and w0 < w1:
-                    for w in range(w0):
-                        column[w] = wall
-                    for w in range(w0, w1):
-                        column[w] = grid[i, j, ck + w - half]
-                    for w in range(w1, k):
-                        column[w] = wall
-                else:
-                    for w in range(k):
-                        column[w] = wall
+        agent_kernel.observe_voxels(grids[b], ints[b], 0, k, wall, out[b])
 
 
 class Batch:

@@ -439,17 +439,25 @@ def observe_voxels(grid, ints, a: int, k: int, wall: int, out) -> None:
     cj = row[Y] + (row[D] - 1) // 2
     ck = row[Z] + (row[H] - 1) // 2
     half = k // 2
-    shape = grid.shape
+    nx, ny, nz = grid.shape
+    # the w of the view that lie inside on z: the same for every column, copied as a run
+    w0 = max(0, half - ck)
+    w1 = min(k, nz + half - ck)
     for u in range(k):
         for v in range(k):
             i = ci + (u - half) * fx + (v - half) * lx
             j = cj + (u - half) * fy + (v - half) * ly
-            for w in range(k):
-                kk = ck + w - half
-                if _inside(shape, i, j, kk):
-                    out[u, v, w] = grid[i, j, kk]
-                else:
-                    out[u, v, w] = wall
+            column = out[u, v]
+            if 0 <= i < nx and 0 <= j < ny and w0 < w1:
+                for w in range(w0):
+                    column[w] = wall
+                for w in range(w0, w1):
+                    column[w] = grid[i, j, ck + w - half]
+                for w in range(w1, k):
+                    column[w] = wall
+            else:
+                for w in range(k):
+                    column[w] = wall
 
 
 @jit
