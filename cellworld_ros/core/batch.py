@@ -33,16 +33,20 @@ from .simulation import Simulation
 @jit_parallel
 def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dirty,
                use_stable, counts, paths, ints, carried, tool, free, solid, wall, agent_id, cos,
-               sin, consumes, produces, consumed, produced) -> None:
+               sin, consumes, produces, consumed, produced, view_k, view_wall, views) -> None:
     """One step of every world ``b`` of the batch with ``active[b]``, as Simulation.step
     takes it: arrays are stacked on a first axis of B (``offsets[b]`` the world's partition
     offsets, ``seeds[b]`` and ``steps[b]`` its seed and step counter, ``blocks[b]`` the blocks
     stepped, ``consumed[b]`` and ``produced[b]`` its ledger's reaction counts, all updated in
     place). The worlds share out over the threads, one world per iteration: a small world
     steps faster on one thread than it wakes a second, and the worlds are independent, so the
-    result is the same whatever the thread count."""
+    result is the same whatever the thread count. With ``view_k`` > 0, agent 0's voxel view
+    of every world, stepped or not, goes into ``views[b]`` afterwards (:func:`observe_batch`'s
+    cells, in the same call: one parallel dispatch instead of two)."""
     for b in prange(grids.shape[0]):
         if not active[b]:
+            if view_k > 0:
+                agent_kernel.observe_voxels(grids[b], ints[b], 0, view_k, view_wall, views[b])
             continue
         grid = grids[b]
         counts[b] = 0
@@ -71,6 +75,8 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
                 for e in range(consumes.shape[1]):
                     consumed[b, e] += fired * consumes[r, e]
                     produced[b, e] += fired * produces[r, e]
+        if view_k > 0:
+            agent_kernel.observe_voxels(grid, ints[b], 0, view_k, view_wall, views[b])
 
 
 @jit_parallel
@@ -113,6 +119,7 @@ class Batch:
         self._stale = np.zeros(size, np.bool_)  # slots stepped since their sim was brought up to date
         self._all = np.ones(size, np.bool_)
         self._held = np.zeros(size, np.bool_)  # slots that hold a Simulation
+        self._no_views = np.zeros((size, 0, 0, 0), np.uint8)  # step_batch's views when none
 
     def adopt(self, index: int, sim: Simulation) -> None:
         """Bind ``sim`` to slot ``index`` (its state moves into the batch's arrays)."""
@@ -138,10 +145,12 @@ class Batch:
         self._held[index] = True
         self._stale[index] = False
 
-    def step(self, active: np.ndarray | None = None, sync: bool = True) -> None:
+    def step(self, active: np.ndarray | None = None, sync: bool = True,
+             views: tuple[int, np.ndarray] | None = None) -> None:
         """One step of every world, or of those with ``active[b]`` (a bool per slot); each
         stepped slot must hold a Simulation. Parallel over worlds, on the calling thread's
-        numba thread count.
+        numba thread count. ``views=(k, out)``: afterwards, :meth:`observe_voxels` of every
+        world (stepped or not) into ``out``, in the same call.
 
         With ``sync=False`` the worlds' step counters, partition offsets and block counts
         (plain Python values of each World and Simulation) are left behind in the batch's
@@ -156,12 +165,17 @@ class Batch:
             empty = [b for b in range(self.size) if active[b] and self.sims[b] is None]
             msg = f"batch slots {empty} hold no simulation: adopt one first"
             raise EditError(msg)
+        if views is None:
+            k, out = 0, self._no_views
+        else:
+            k, out = views
+            self._check_views(k, out)
         a, t = self._agent_tables, self.table
         step_batch(active, self.grids, self.offsets, self.seeds, self.steps, self.blocks,
                    self._tables, self.stable, self.dirty, self.skip_settled, self.counts,
                    self.paths, self.ints, self.carried, self.tool, a.free, a.solid, a.wall,
                    a.agent_id, a.cos, a.sin, t.reaction_consumes, t.reaction_produces,
-                   self.consumed, self.produced)
+                   self.consumed, self.produced, k, t.wall, out)
         self._stale |= active
         if sync:
             self.sync()
@@ -180,7 +194,10 @@ class Batch:
     def observe_voxels(self, k: int, out: np.ndarray) -> None:
         """Agent 0's ``Simulation.observe_voxels(..., k)`` of every world into ``out`` (B, k,
         k, k) uint8, in one call."""
-        if out.shape != (self.size, k, k, k) or out.dtype != np.uint8:
+        self._check_views(k, out)
+        observe_batch(self.grids, self.ints, k, self.table.wall, out)
+
+    def _check_views(self, k: int, out: np.ndarray) -> None:
+        if k < 1 or out.shape != (self.size, k, k, k) or out.dtype != np.uint8:
             msg = f"out must be uint8 of shape {(self.size, k, k, k)}, got {out.dtype} {out.shape}"
             raise ValueError(msg)
-        observe_batch(self.grids, self.ints, k, self.table.wall, out)

@@ -197,9 +197,13 @@ def threads_for(cells: int) -> Iterator[None]:
     fewer than :data:`PARALLEL_MIN_CELLS` cells (numba's thread count is per calling thread,
     so a stepping thread beside it keeps its own)."""
     before = numba.get_num_threads()
-    if cells < PARALLEL_MIN_CELLS:
+    # set only where it changes: numba.set_num_threads costs microseconds even when it
+    # changes nothing, and a small world's step is tens of them
+    change = cells < PARALLEL_MIN_CELLS and before != 1
+    if change:
         numba.set_num_threads(1)
     try:
         yield
     finally:
-        numba.set_num_threads(before)
+        if change:
+            numba.set_num_threads(before)

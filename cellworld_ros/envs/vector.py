@@ -33,6 +33,7 @@ from gymnasium.vector.utils import batch_space, create_empty_array
 
 from ..core import agents as bodies
 from ..core.batch import Batch
+from ..core.jit import threads_for
 from ..core.kernels import agents as agent_kernel
 from ..render.mount import mounted_poses
 from ..render.traversal import BatchRenderer
@@ -152,12 +153,25 @@ class CellworldVectorEnv(VectorEnv):
         rows = self.batch.ints[:, 0]
         # a world about to reset takes the action too: its reset replaces the row
         rows[:, agent_kernel.ACTION] = actions
-        self.batch.step(active, sync=False)
+        # NextStep: a world that ended last step starts again instead (reward 0, no flags).
+        # Its reset comes before the others' step (the worlds are independent), so that one
+        # call steps every world and then takes every world's voxel view
+        resets = np.flatnonzero(self._autoreset)
+        if resets.size:
+            # a reset's counting kernels on one thread: a small grid (core.jit.threads_for)
+            with threads_for(self.batch.grids[0].size):
+                for b in resets:
+                    self._restart(b, None)
+        views = self._obs.get("voxels")
+        self.batch.step(active, sync=False,
+                        views=None if views is None else (self._first.voxels_k, views))
         self._steps += active
         scores = self._first._batch_scores(self._envs, self.batch, self._goals, self._scores)
+        scores[resets] = self._scores[resets]  # a new episode's first score, as _restart set it
         np.subtract(scores, self._scores, out=self._rewards)
         self._scores = scores
         self._success |= self._first._batch_success(scores)
+        self._success[resets] = False
         self._truncated = ~self._success & (self._steps >= self._first.time_limit)
         # the worlds whose last dig or place reads differently now: one that moved nothing
         # after one that moved nothing reads the same (carried changes only by a tool)
@@ -169,14 +183,9 @@ class CellworldVectorEnv(VectorEnv):
                 self._tool_text[b] = self._tool_summary(b)
             self._tool_moved[told] = moved[told]
             self._tool_known |= told
-        # NextStep: a world that ended last step starts again instead (reward 0, no flags)
-        for b in np.flatnonzero(self._autoreset):
-            self._restart(b, None)
-            self._rewards[b] = 0.0
-            self._truncated[b] = False
         terminated = self._success.copy()
         self._autoreset = terminated | self._truncated
-        self._observe()
+        self._observe(voxels=False)
         return self._obs, self._rewards.copy(), terminated, self._truncated.copy(), \
             self._infos()
 
@@ -197,12 +206,13 @@ class CellworldVectorEnv(VectorEnv):
         if bad.any():
             self._first._action_code(actions[np.flatnonzero(bad)[0]])  # raises, naming it
 
-    def _observe(self) -> None:
-        """Every world's observation into the preallocated batch of observations."""
+    def _observe(self, voxels: bool = True) -> None:
+        """Every world's observation into the preallocated batch of observations (the
+        ``voxels`` too unless ``voxels`` is false: a step takes them with the batch's step)."""
         obs, batch, first = self._obs, self.batch, self._first
         if self._camera:
             self._render_cameras()
-        if "voxels" in obs:
+        if voxels and "voxels" in obs:
             batch.observe_voxels(first.voxels_k, obs["voxels"])
         if "state" in obs:
             state, rows = obs["state"], batch.ints[:, 0]
