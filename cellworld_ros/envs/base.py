@@ -10,6 +10,7 @@ several (:mod:`.parallel`, PettingZoo): ``agents=N`` puts N bodies into the one 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -135,6 +136,9 @@ class CellworldEnv(gymnasium.Env):
         self.goal: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
         self._renderer = None
         self._camera_renderer: BatchRenderer | None = None  # the mounted cameras'
+        # per agent: its body's cells and heading (row columns X to YAW) and the camera pose
+        # they give (mounted_poses), kept while the body stays put
+        self._poses: dict[int, tuple[tuple, np.ndarray, np.ndarray]] = {}
         self._episode = 0
         self._steps = 0
         self._score = np.zeros(agents)
@@ -272,8 +276,12 @@ class CellworldEnv(gymnasium.Env):
                 self._camera_renderer = BatchRenderer()
             w = self.sim.world
             a = w.agents.index(name)
-            positions, rotations = mounted_poses(w.agents.ints[a:a + 1], w.voxel_size,
-                                                 w.origin)
+            rows = w.agents.ints[a:a + 1]
+            body = (rows[0, :bodies.kernel.YAW + 1].tobytes(), w.voxel_size, w.origin)
+            kept = self._poses.get(a)
+            if kept is None or kept[0] != body:
+                kept = self._poses[a] = (body, *mounted_poses(rows, w.voxel_size, w.origin))
+            _, positions, rotations = kept
             with threads_for(w.grid.size):
                 rgb, depth, labels = self._camera_renderer.render(
                     w.grid[None], positions, rotations, self.camera, w.origin, w.voxel_size,
@@ -305,6 +313,8 @@ class CellworldEnv(gymnasium.Env):
             raise gymnasium.error.ResetNeeded(msg)
 
     def _action_code(self, action) -> int:
+        if type(action) is int and 0 <= action < self.action_space.n:
+            return action  # the common case, without Discrete.contains' conversions
         if not self.action_space.contains(action):
             msg = (f"action must be an integer from 0 to {len(ACTIONS) - 1} "
                    f"({', '.join(ACTIONS)}), got {action!r}")
@@ -362,18 +372,24 @@ class CellworldEnv(gymnasium.Env):
         ``near``, each start's distance (on the ground plane, cells) to the nearest of those
         points lies from ``closest`` to ``farthest``."""
         z = terrain.FLOOR
-        # meshgrid(..., indexing="ij") raveled, without its cost (a reset draws starts)
-        nx, ny = hi[0] - lo[0] + 1, hi[1] - lo[1] + 1
-        xs = np.repeat(np.arange(lo[0], hi[0] + 1), max(ny, 0))
-        ys = np.tile(np.arange(lo[1], hi[1] + 1), max(nx, 0))
-        free = ((grid[xs, ys, z] == 0) & (grid[xs, ys, z + 1] == 0)
-                & self._solid[grid[xs, ys, z - 1]])
+        (x0, y0), x1, y1 = lo, hi[0] + 1, hi[1] + 1
+        if x0 < 0 or y0 < 0 or x1 > grid.shape[0] or y1 > grid.shape[1]:
+            msg = f"{self.task}: start columns {lo} to {hi} reach outside the world"
+            raise ValueError(msg)
+        # the columns as slices (x down, y across), raveled in the order of
+        # meshgrid(..., indexing="ij"): a reset draws starts, and gathering them cell by cell
+        # with index arrays cost it tens of microseconds
+        ground = grid[x0:x1, y0:y1, z - 1:z + 2]
+        free = (ground[:, :, 1] == 0) & (ground[:, :, 2] == 0) & self._solid[ground[:, :, 0]]
         if near:
-            nearest = np.min([np.hypot(xs - px, ys - py) for px, py in near], axis=0)
+            xs, ys = np.arange(x0, x1)[:, None], np.arange(y0, y1)[None, :]
+            nearest = functools.reduce(np.minimum, [np.hypot(xs - px, ys - py)
+                                                    for px, py in near])
             free &= (nearest >= closest) & (nearest <= farthest)
         candidates = np.flatnonzero(free)
         if candidates.size < self.n_agents:
             msg = f"{self.task}: room for {candidates.size} starts, need {self.n_agents}"
             raise RuntimeError(msg)
         chosen = self.np_random.choice(candidates, size=self.n_agents, replace=False)
-        return [(int(xs[c]), int(ys[c]), z) for c in chosen]
+        ny = max(y1 - y0, 1)
+        return [(x0 + int(c) // ny, y0 + int(c) % ny, z) for c in chosen]

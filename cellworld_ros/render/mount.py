@@ -117,12 +117,16 @@ def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarr
         msg = f"rows must be B x {kernel.COLUMNS} agent rows, got shape {rows.shape}"
         raise ValueError(msg)
     voxel = float(voxel_size)
-    size = rows[:, kernel.W:kernel.H + 1]
-    positions = _centre(rows[:, kernel.X:kernel.Z + 1], size, voxel, origin)
+    ox, oy, oz = (float(v) for v in origin)
+    positions = np.empty((rows.shape[0], 3))
     rotations = np.empty((rows.shape[0], 3, 3))
-    for b, (fixed, w, d, h) in enumerate(zip(rows[:, kernel.YAW].tolist(), *size.T.tolist())):
+    columns = (kernel.X, kernel.Y, kernel.Z, kernel.W, kernel.D, kernel.H, kernel.YAW)
+    for b, (x, y, z, w, d, h, fixed) in enumerate(rows[:, columns].tolist()):
         front = _FRONTS[kernel.front_quadrant(fixed)]
         turned, _, rotations[b] = _mount(yaw_from_fixed(fixed), (w, d, h), front, voxel, None,
                                          None)
-        positions[b] += turned
+        # _centre's arithmetic on Python floats, as mounted_pose does (the same IEEE
+        # operations without numpy's cost per call), then the turned offset
+        positions[b] = (ox + voxel * (x + w / 2) + turned[0], oy + voxel * (y + d / 2) + turned[1],
+                        oz + voxel * z + turned[2])
     return positions, rotations

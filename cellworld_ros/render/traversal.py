@@ -477,6 +477,7 @@ class BatchRenderer:
     def __init__(self) -> None:
         self._table = shade_table()
         self._rows = np.zeros(0, np.int64)
+        self._last_jobs: tuple[tuple[bytes, int], np.ndarray] | None = None
         self._shape: tuple[int, ...] | None = None  # (B, nx, ny, nz) of the data held
 
     def _allocate(self, shape: tuple[int, ...]) -> None:
@@ -493,10 +494,18 @@ class BatchRenderer:
         self._seen = None  # what they were rendered from: cams, rots, intrinsics, colours
         self._shape = shape
 
-    def _order(self, h: int) -> np.ndarray:
-        if self._rows.size != h:
-            self._rows = spread_rows(h)
-        return self._rows
+    def _jobs(self, worlds: np.ndarray, bands: int) -> np.ndarray:
+        """(world, band) of every band of ``worlds`` to draw, world after world, each world's
+        bands in bit-reversed order (the threads' equal shares hold equal work, whichever
+        worlds kept their frames); the last list is kept (one camera draws the same list)."""
+        key = (worlds.tobytes(), bands)
+        if self._last_jobs is None or self._last_jobs[0] != key:
+            if self._rows.size != bands:
+                self._rows = spread_rows(bands)
+            order = self._rows
+            jobs = np.stack([np.repeat(worlds, order.size), np.tile(order, worlds.size)], axis=1)
+            self._last_jobs = (key, jobs)
+        return self._last_jobs[1]
 
     def render(self, grids: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
                intrinsics: Intrinsics, origin, voxel_size: float, colors: np.ndarray,
@@ -551,9 +560,11 @@ class BatchRenderer:
                 self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
                                 np.empty((count, k.height, k.width), np.float32),
                                 np.empty((count, k.height, k.width), np.uint8))
+                kept_colors = colors.copy()
             else:
                 todo |= (seen[0] != cams).any(axis=1) | (seen[1] != rots).any(axis=(1, 2))
-            self._seen = (cams.copy(), rots.copy(), k, colors.copy())
+                kept_colors = seen[3]  # equal to these: no copy per frame
+            self._seen = (cams.copy(), rots.copy(), k, kept_colors)
             out = self._frames
         else:
             todo = np.ones(count, np.bool_)
@@ -562,11 +573,7 @@ class BatchRenderer:
                    _or_new(labels, (count, k.height, k.width), np.uint8))
         worlds = np.flatnonzero(todo)
         if worlds.size:
-            # (world, band) of every band to draw, world after world, each world's bands in
-            # bit-reversed order: the threads' equal shares hold equal work, whichever worlds
-            # kept their frames
-            order = self._order(-(-k.height // TILE))
-            jobs = np.stack([np.repeat(worlds, order.size), np.tile(order, worlds.size)], axis=1)
+            jobs = self._jobs(worlds, -(-k.height // TILE))
             _render(flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
                     self._boxes, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy, LIGHT, colors,
                     self._table, BACKGROUND, *out)
