@@ -399,29 +399,48 @@ KEEP, COMPARE, DERIVE = 0, 1, 2
 
 
 @jit
-def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed) -> None:
+def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed, known,
+             compare, cams, rots, seen_cams, seen_rots, fresh, todo) -> None:
     """Bring each world's derived data (skip field, box of matter, shadow bytes) up to date
-    with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE); ``copies[b]`` (COMPARE only)
-    is the grid they were derived from, flat like ``flat[b]`` (the grid's cells in order;
-    ``shadows`` are flat too). ``changed[b]``: they were derived anew. One serial function of plain
-    loops: for a small world this takes microseconds, and every helper or parallel loop would
-    add to the renderer's cold compile."""
+    with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE
+    without ``compare`` or where ``known[b]`` is false: nothing is held); ``copies[b]``
+    (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
+    in order; ``shadows`` are flat too). ``changed[b]``: they were derived anew. ``todo[b]``:
+    the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
+    ``rots[b]``) other than the one seen last (``seen_cams[b]``, ``seen_rots[b]``, then set to
+    it). One serial function of plain loops: for a small world this takes microseconds (the
+    few NumPy calls it replaces cost as much), and every helper or parallel loop would add
+    to the renderer's cold compile."""
     cells = flat.shape[1]
     nx, ny, nz = grids.shape[1], grids.shape[2], grids.shape[3]
     for b in range(grids.shape[0]):
-        if check[b] == KEEP:
-            changed[b] = False
-            continue
-        if check[b] == COMPARE:
+        how = check[b]
+        if (how == COMPARE and not compare) or not known[b]:
+            how = DERIVE
+        known[b] = True
+        derive = how == DERIVE
+        if how == COMPARE:
             diff = 0  # one pass, no early exit: it vectorises
             for n in range(cells):
                 diff |= flat[b, n] ^ copies[b, n]
-            if diff == 0:
-                changed[b] = False
-                continue
-            for n in range(cells):
+            if diff != 0:
+                derive = True
+                for n in range(cells):
+                    copies[b, n] = flat[b, n]
+        changed[b] = derive
+        moved = False
+        for a in range(3):
+            moved |= seen_cams[b, a] != cams[b, a]
+            seen_cams[b, a] = cams[b, a]
+            for c in range(3):
+                moved |= seen_rots[b, a, c] != rots[b, a, c]
+                seen_rots[b, a, c] = rots[b, a, c]
+        todo[b] = fresh or derive or moved
+        if not derive:
+            continue
+        if how == DERIVE and compare:
+            for n in range(cells):  # the grid they now come from, for the next COMPARE
                 copies[b, n] = flat[b, n]
-        changed[b] = True
         for n in range(shadows.shape[1]):
             shadows[b, n] = 0
         field = coarse[b]
@@ -490,8 +509,11 @@ class BatchRenderer:
         self._shadows = np.zeros(shape, np.uint8)
         self._changed = np.zeros(count, np.bool_)
         self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
+        self._todo = np.zeros(count, np.bool_)  # the frames to draw
         self._frames = None  # (rgb, depth, labels) of the last frames, where kept
-        self._seen = None  # what they were rendered from: cams, rots, intrinsics, colours
+        self._seen = None  # what they were rendered with: intrinsics, colours
+        self._seen_cams = np.zeros((count, 3))  # and from: each world's camera, in cells
+        self._seen_rots = np.zeros((count, 3, 3))
         self._shape = shape
 
     def _jobs(self, worlds: np.ndarray, bands: int) -> np.ndarray:
@@ -541,33 +563,27 @@ class BatchRenderer:
         count = grids.shape[0]
         if self._shape != grids.shape:
             self._allocate(grids.shape)
-        if not self._compare:
-            check[check == COMPARE] = DERIVE
-        check[~self._known] = DERIVE
-        flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
-        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
-                 self._shadows.reshape(count, -1), check, self._changed)
-        self._known[:] = True
         k = intrinsics
         colors = np.ascontiguousarray(colors, np.float32)
+        # the last frames are kept (small worlds): a world whose grid and camera did not
+        # change keeps its own, unless the frame's size or the colours changed
+        seen = self._seen
+        fresh = not self._compare or seen is None or not (
+            (seen[0] is k or seen[0] == k) and seen[1].shape == colors.shape
+            and np.array_equal(seen[1], colors))
+        if self._compare and fresh:
+            self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
+                            np.empty((count, k.height, k.width), np.float32),
+                            np.empty((count, k.height, k.width), np.uint8))
+            self._seen = (k, colors.copy())
+        todo = self._todo
+        flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
+        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
+                 self._shadows.reshape(count, -1), check, self._changed, self._known,
+                 self._compare, cams, rots, self._seen_cams, self._seen_rots, fresh, todo)
         if self._compare:
-            # the last frames, kept: a world whose grid and camera did not change keeps its own
-            seen = self._seen
-            todo = self._changed.copy()
-            if (seen is None or seen[2] != k or seen[3].shape != colors.shape
-                    or not np.array_equal(seen[3], colors)):
-                todo[:] = True
-                self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
-                                np.empty((count, k.height, k.width), np.float32),
-                                np.empty((count, k.height, k.width), np.uint8))
-                kept_colors = colors.copy()
-            else:
-                todo |= (seen[0] != cams).any(axis=1) | (seen[1] != rots).any(axis=(1, 2))
-                kept_colors = seen[3]  # equal to these: no copy per frame
-            self._seen = (cams.copy(), rots.copy(), k, kept_colors)
             out = self._frames
         else:
-            todo = np.ones(count, np.bool_)
             out = (_or_new(rgb, (count, k.height, k.width, 3), np.uint8),
                    _or_new(depth, (count, k.height, k.width), np.float32),
                    _or_new(labels, (count, k.height, k.width), np.uint8))
