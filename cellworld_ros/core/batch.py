@@ -161,7 +161,7 @@ class Batch:
         if active.shape != (self.size,):
             msg = f"active needs one bool per slot ({self.size}), got shape {active.shape}"
             raise ValueError(msg)
-        if (active & ~self._held).any():
+        if not self._held.all() and (active & ~self._held).any():
             empty = [b for b in range(self.size) if active[b] and self.sims[b] is None]
             msg = f"batch slots {empty} hold no simulation: adopt one first"
             raise EditError(msg)

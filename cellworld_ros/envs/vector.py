@@ -167,11 +167,13 @@ class CellworldVectorEnv(VectorEnv):
                         views=None if views is None else (self._first.voxels_k, views))
         self._steps += active
         scores = self._first._batch_scores(self._envs, self.batch, self._goals, self._scores)
-        scores[resets] = self._scores[resets]  # a new episode's first score, as _restart set it
+        if resets.size:  # a new episode's first score, as _restart set it
+            scores[resets] = self._scores[resets]
         np.subtract(scores, self._scores, out=self._rewards)
         self._scores = scores
         self._success |= self._first._batch_success(scores)
-        self._success[resets] = False
+        if resets.size:
+            self._success[resets] = False
         self._truncated = ~self._success & (self._steps >= self._first.time_limit)
         # the worlds whose last dig or place reads differently now: one that moved nothing
         # after one that moved nothing reads the same (carried changes only by a tool)
@@ -199,7 +201,9 @@ class CellworldVectorEnv(VectorEnv):
     def _check(self, actions: np.ndarray, active: np.ndarray) -> None:
         """The single env's refusal of the first bad action of an active world."""
         n = self.single_action_space.n
-        if np.issubdtype(actions.dtype, np.integer):
+        if actions.dtype.kind in "iu":
+            if actions.size and 0 <= actions.min() and actions.max() < n:
+                return  # every action a valid code: the usual case, in two reductions
             bad = active & ((actions < 0) | (actions >= n))
         else:
             bad = active
