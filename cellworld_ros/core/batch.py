@@ -51,9 +51,9 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
         ox, oy, oz = offsets[b, 0], offsets[b, 1], offsets[b, 2]
         nx, ny, nz = grid.shape
         blocks[b] += ((nx + ox + 1) // 2) * ((ny + oy + 1) // 2) * ((nz + oz + 1) // 2)
-        margolus.step_world_serial(grid, (ox, oy, oz),
-                                   step_key(seeds[b], steps[b], DOMAIN_BLOCK), tables,
-                                   stable[b], dirty[b], use_stable, counts[b], paths[b])
+        margolus.step_worker(grid, (ox, oy, oz), step_key(seeds[b], steps[b], DOMAIN_BLOCK),
+                             tables, stable[b], dirty[b], use_stable, counts[b], paths[b], 0, 1,
+                             np.zeros(margolus.SHARE_STRIDE, dtype=np.int64))
         if use_stable:
             margolus.settle_tiles(stable[b], dirty[b], 1 << (ox + 2 * oy + 4 * oz))
         step = steps[b] + 1

@@ -172,7 +172,12 @@ jit_inline = _njit(forceinline=True, _nrt=False)
 def set_threads(count: int) -> None:
     """Use ``count`` threads for parallel kernels called from this thread (numba keeps the
     count per calling thread; at most the number numba started with)."""
-    numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
+    numba.set_num_threads(max(1, min(int(count), max_threads())))
+
+
+def max_threads() -> int:
+    """The most threads parallel kernels can use (numba's pool, fixed at its start)."""
+    return numba.config.NUMBA_NUM_THREADS
 
 
 def threads() -> int:
@@ -181,7 +186,10 @@ def threads() -> int:
 
 
 def threading_layer() -> str:
-    """The threading layer numba loaded (valid after the first parallel call)."""
+    """The threading layer numba loads for parallel kernels (loaded now if none ran yet: the
+    step kernel is not one)."""
+    from numba.np.ufunc import parallel
+    parallel._launch_threads()  # what numba's first parallel call does; once
     return numba.threading_layer()
 
 

@@ -4,8 +4,8 @@ What each rule tries is the rule table of ``..rules``; what a mover does to a ta
 react, swap) is the element table's ``action``, compiled from ``rules.outcome``. This module
 walks the blocks and runs the turns:
 
-    step_world: each worker (a thread) steps its own share of the groups of columns of tiles, then
-    helps with what the others have left (_share); _step_group:
+    step_world: each worker (step_worker, a thread) steps its own share of the groups of
+    columns of tiles, then helps with what the others have left (_share); _step_group:
         for each column of tiles of the group, for each run of tiles that may change
         (settled tiles are skipped whole), for each column of blocks of the run
         (_step_block_column; the cells of the next one on x are prefetched meanwhile, as
@@ -48,14 +48,18 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import os
+import threading
+import time
+
 import numpy as np
-from numba import prange
 
 from .. import rules
 from ..elements import ElementTable
-from ..jit import jit, jit_inline, jit_parallel
+from ..jit import jit, jit_inline, max_threads
 from ..rng import keyed_bits
-from .words import fetch_add, load_word, prefetch, store_word
+from .words import (fetch_add, load_acquire, load_word, prefetch, store_release,
+                    store_word)
 from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, TILE,
                      TURN_SHIFT_BOTTOM, TURN_SHIFT_TOP)
 
@@ -742,54 +746,199 @@ def _share(worker, workers):
     return worker * GROUPS // workers, (worker + 1) * GROUPS // workers
 
 
-@jit_parallel
-def step_world(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
-               workers) -> None:
+#: Entries of ``taken`` per share: an int64 cache line, so two shares' counters never share one.
+SHARE_STRIDE = 8
+
+
+@jit
+def step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, worker,
+                workers, taken) -> None:
+    """Worker ``worker`` of ``workers`` of one step (:func:`step_world`): its own share of the
+    groups first (_share), then what is left of the others'. A group is taken by an atomic
+    counter per share (``taken[share * SHARE_STRIDE]``, zero at the step's start), so a worker whose
+    core runs slower, or that starts late, does fewer groups instead of holding the step up.
+    One worker (``0, 1``) steps every group in order: the call a batch makes per world."""
+    flat = grid.reshape(-1)
+    leftover = np.empty(_blocks_on(grid.shape[2], offsets[2]) + 4, dtype=np.int64)
+    # tiles on z that changes touched in the current column of tiles (_touch; cleared by
+    # _flag_touched, and not read at all without the settled-tile cache)
+    touched = np.zeros(stable.shape[2], dtype=np.uint16)
+    for k in range(workers):
+        share = (worker + k) % workers
+        lo, hi = _share(share, workers)
+        g = lo + fetch_add(taken, share * SHARE_STRIDE)
+        while g < hi:
+            _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
+                        grid.shape, key, tables, counts, paths)
+            g = lo + fetch_add(taken, share * SHARE_STRIDE)
+
+
+# A step's cue to the crew (StepCrew), an int64 array: how many steps were handed out and how many
+# helper shares of them ended, which arrays they are for, and the step's own arguments.
+_HANDED, _ENDED, _BINDING, _WORKERS, _OX, _OY, _OZ, _KEY, _USE_STABLE = range(9)
+#: Reads of the cue a waiting thread makes before it sleeps: about a millisecond (1 ns each).
+SPIN_READS = 1_000_000
+
+
+@jit
+def _wait_until(cue, index, target, reads) -> bool:
+    """Whether ``cue[index]`` reached ``target`` within ``reads`` reads of it."""
+    for _ in range(reads):
+        if load_acquire(cue, index) >= target:
+            return True
+    return False
+
+
+@jit
+def _serve(grid, tables, stable, dirty, counts, paths, taken, cue, binding, worker, seen, reads,
+           lead) -> int:
+    """A worker's part of steps handed out on ``cue``, with the GIL released. ``seen``: how many
+    steps were handed out before (the count it has had).
+
+    A helper (not ``lead``) waits for the next step, takes its share, counts it ended, again;
+    back to Python (returning the new count) when none came within ``reads`` reads of the
+    count, or the next is for other arrays than ``binding``'s. The caller of a step
+    (``lead``, its arguments written into the cue) hands it out (a release store of the count:
+    a helper that sees the count sees the rest), steps as worker 0 and waits for the helpers'
+    shares to end: the new count, or -1 if they did not end within ``reads`` reads."""
+    if lead:
+        taken[:] = 0
+        ended = cue[_ENDED] + cue[_WORKERS] - 1
+        store_release(cue, _HANDED, seen + 1)
+    elif not _wait_until(cue, _HANDED, seen + 1, reads) or cue[_BINDING] != binding:
+        return seen
+    while True:
+        seen += 1
+        workers = cue[_WORKERS]
+        if worker < workers:
+            step_worker(grid, (cue[_OX], cue[_OY], cue[_OZ]), np.uint64(cue[_KEY]), tables,
+                        stable, dirty, cue[_USE_STABLE] != 0, counts, paths, worker, workers,
+                        taken)
+            if not lead:
+                fetch_add(cue, _ENDED)
+        if lead:
+            return seen if _wait_until(cue, _ENDED, ended, reads) else -1
+        if not _wait_until(cue, _HANDED, seen + 1, reads) or cue[_BINDING] != binding:
+            return seen
+
+
+class StepCrew:
+    """Helper threads (daemons, ``size`` at most) that step with a caller of
+    :func:`step_world`, each running :func:`_serve`.
+
+    A helper waits for the next step a little while reading the cue, like an OpenMP thread,
+    and only then sleeps on a condition: woken from sleep at every step, a helper cost more than
+    a small world's whole step on a VM whose idle vCPUs are descheduled. The step's arrays are
+    bound once per world (a new binding sends each helper back to Python for them), so that a
+    helper takes its share without the GIL. One step at a time: a caller that finds the crew
+    busy steps alone (a worker takes whatever the others leave, so a helper that comes late
+    only finds less to do)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.busy = threading.Lock()
+        self._changed = threading.Condition()
+        self._cue = np.zeros(9, dtype=np.int64)
+        self._arrays: tuple = ()
+        self._threads: list[threading.Thread] = []
+        self._asleep = 0  # helpers waiting on _changed
+
+    def step(self, grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
+             workers: int) -> None:
+        """:func:`step_world` with ``workers`` (at most ``size + 1``) on the crew; the caller
+        holds :attr:`busy`."""
+        arrays = (grid, tables, stable, dirty, counts, paths)
+        if len(self._arrays) != len(arrays) + 1 or any(
+                a is not b for a, b in zip(arrays, self._arrays)):
+            with self._changed:
+                self._arrays = (*arrays, new_taken(self.size + 1))
+                self._cue[_BINDING] += 1
+        while len(self._threads) < workers - 1:
+            self._hire()
+        if self._asleep:
+            self._wake()
+        cue = self._cue
+        ended = int(cue[_ENDED]) + workers - 1
+        cue[_WORKERS], cue[_USE_STABLE] = workers, use_stable
+        cue[_OX], cue[_OY], cue[_OZ] = offsets
+        cue[_KEY] = np.array(key, dtype=np.uint64).view(np.int64)
+        if _serve(*self._arrays, cue, cue[_BINDING], 0, cue[_HANDED], SPIN_READS, True) < 0:
+            # a helper fell asleep just as the step was handed out (it finds no group left
+            # now, but the step is not over until it has counted its share ended)
+            while not _wait_until(cue, _ENDED, ended, SPIN_READS):
+                self._wake()
+                time.sleep(1e-4)
+
+    def _wake(self) -> None:
+        with self._changed:
+            self._changed.notify_all()
+
+    def _hire(self) -> None:
+        # it starts from the count now: the next step handed out is its first
+        thread = threading.Thread(target=self._work, daemon=True,
+                                  args=(len(self._threads) + 1, int(self._cue[_HANDED])),
+                                  name=f"cellworld_step_{len(self._threads) + 1}")
+        self._threads.append(thread)
+        thread.start()
+
+    def _work(self, worker: int, seen: int) -> None:
+        while True:
+            with self._changed:
+                if self._cue[_HANDED] == seen:  # nothing for a while: sleep until a notice
+                    self._asleep += 1
+                    self._changed.wait()
+                    self._asleep -= 1
+                binding, arrays = int(self._cue[_BINDING]), self._arrays
+            seen = _serve(*arrays, self._cue, binding, worker, seen, SPIN_READS, False)
+
+
+_crew: StepCrew | None = None
+
+
+def _forget_crew() -> None:
+    global _crew
+    _crew = None  # a forked child has none of its parent's threads
+
+
+os.register_at_fork(after_in_child=_forget_crew)
+
+
+def new_taken(workers: int = 1) -> np.ndarray:
+    """The group counters of a step of ``workers`` workers (:func:`step_worker`), all zero."""
+    return np.zeros(workers * SHARE_STRIDE, dtype=np.int64)
+
+
+def step_world(grid: np.ndarray, offsets: tuple[int, int, int], key: np.uint64,
+               tables: KernelTables, stable: np.ndarray, dirty: np.ndarray, use_stable: bool,
+               counts: np.ndarray, paths: np.ndarray, workers: int = 1) -> None:
     """One step of the whole world under partition ``offsets`` (ox, oy, oz), in place.
 
     ``key`` is the step's block key (rng.step_key); ``counts[g, r]`` accumulates the reactions
     fired by group g, ``paths[g, p]`` the blocks that took path p; ``dirty`` receives the tiles
     to invalidate (see the module doc).
 
-    ``workers`` is how many share out the groups, one prange iteration each (Simulation.step
-    passes the thread count, so that each thread is one worker). Each steps its own share of
-    the groups (_share) and then helps with what is left of the others': a group is taken by
-    an atomic counter per share (``taken``), so a thread whose core runs slower does fewer
-    groups instead of holding the step up. Which worker steps a group never changes the
-    result: the blocks of a step are independent, and the counts are kept per group."""
-    flat = grid.reshape(-1)
-    nbz = _blocks_on(grid.shape[2], offsets[2])
-    line = 8  # int64 per cache line: the counters of two shares never share one
-    taken = np.zeros(workers * line, dtype=np.int64)
-    for w in prange(workers):
-        leftover = np.empty(nbz + 4, dtype=np.int64)
-        # tiles on z that changes touched in the current column of tiles (_touch; cleared
-        # by _flag_touched, and not read at all without the settled-tile cache)
-        touched = np.zeros(stable.shape[2], dtype=np.uint16)
-        for k in range(workers):  # its own share first
-            share = (w + k) % workers
-            lo, hi = _share(share, workers)
-            g = lo + fetch_add(taken, share * line)
-            while g < hi:
-                _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
-                            grid.shape, key, tables, counts, paths)
-                g = lo + fetch_add(taken, share * line)
+    ``workers`` (Simulation.step passes numba's thread count) share out the groups: the
+    calling thread is worker 0 and the threads of a :class:`StepCrew` the others, each running
+    the serial kernel :func:`step_worker` with the GIL released. Not a numba parallel loop:
+    compiling one around the serial kernel took 23 s of two cores against the kernel's own 9
+    (its lowering optimises the whole linked kernel again, and more than once), the longest
+    part of a cold start. Which worker steps a group never changes the result: the blocks of a
+    step are independent, and the counts are kept per group."""
+    global _crew
+    if workers > 1:
+        if _crew is None:
+            _crew = StepCrew(max_threads() - 1)
+        workers = min(workers, _crew.size + 1)
+        if workers > 1 and _crew.busy.acquire(blocking=False):
+            try:
+                _crew.step(grid, offsets, key, tables, stable, dirty, use_stable, counts,
+                           paths, workers)
+            finally:
+                _crew.busy.release()
+            return
+    step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0, 1,
+                new_taken())
 
-
-
-@jit
-def step_world_serial(grid, offsets, key, tables, stable, dirty, use_stable, counts,
-                      paths) -> None:
-    """:func:`step_world` with one worker and no parallel region, for a caller that shares out
-    whole worlds over the threads itself (core/batch.py): a parallel region nested inside
-    that one kept both cores spinning (38 ms a step of 16 worlds on 2 threads against 0.37 ms
-    on one). The same groups in the same order as step_world's one worker takes them."""
-    flat = grid.reshape(-1)
-    leftover = np.empty(_blocks_on(grid.shape[2], offsets[2]) + 4, dtype=np.int64)
-    touched = np.zeros(stable.shape[2], dtype=np.uint16)
-    for g in range(GROUPS):
-        _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets, grid.shape,
-                    key, tables, counts, paths)
 
 @jit
 def settle_tiles(stable, dirty, pbit: int) -> None:

@@ -3,9 +3,10 @@
 numba has no unaligned wide load of its own, and LLVM does not merge eight byte loads into one;
 these two intrinsics emit one ``load``/``store`` of an ``i64`` with alignment 1 (x86 is
 little-endian: the byte at the lowest address is the word's lowest byte). Nor has it a
-prefetch: ``prefetch`` emits ``llvm.prefetch``. Nor an atomic add: ``fetch_add`` emits an
-``atomicrmw add`` (monotonic: it only hands out numbers; the parallel loop's end orders the
-threads' writes)."""
+prefetch: ``prefetch`` emits ``llvm.prefetch``. Nor atomics: ``fetch_add`` emits an
+``atomicrmw add`` (acquire-release: a step's workers take groups with it, and a helper counts
+its share ended with it, after its writes), ``load_acquire`` and ``store_release`` an atomic
+load and store, for threads that wait for each other by reading a counter."""
 
 from __future__ import annotations
 
@@ -70,5 +71,41 @@ def fetch_add(typingctx, array, index):
     def codegen(context, builder, sig, args):
         data = context.make_array(sig.args[0])(context, builder, args[0]).data
         one = ir.Constant(ir.IntType(64), 1)
-        return builder.atomic_rmw("add", builder.gep(data, [args[1]]), one, "monotonic")
+        return builder.atomic_rmw("add", builder.gep(data, [args[1]]), one, "acq_rel")
+    return signature, codegen
+
+
+def _int64_at(array, index) -> bool:
+    return (isinstance(array, types.Array) and array.dtype == types.int64
+            and isinstance(index, types.Integer))
+
+
+@intrinsic
+def load_acquire(typingctx, array, index):
+    """``array[index]`` (int64, contiguous) read atomically with acquire order: a loop that
+    waits for another thread's store reads memory every time (a plain load may be hoisted out
+    of it), and then sees what that thread wrote before its release store."""
+    if not _int64_at(array, index):
+        return None
+    signature = types.int64(array, index)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        return builder.load_atomic(builder.gep(data, [args[1]]), "acquire", 8)
+    return signature, codegen
+
+
+@intrinsic
+def store_release(typingctx, array, index, value):
+    """``array[index] = value`` (int64, contiguous) atomically with release order: a thread
+    whose acquire load sees it also sees every write made before it."""
+    if not (_int64_at(array, index) and isinstance(value, types.Integer)):
+        return None
+    signature = types.void(array, index, value)
+
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        word = context.cast(builder, args[2], sig.args[2], types.int64)
+        builder.store_atomic(word, builder.gep(data, [args[1]]), "release", 8)
+        return context.get_dummy_value()
     return signature, codegen
