@@ -99,11 +99,12 @@ def probe_grid(grid: np.ndarray) -> np.ndarray:
 
 
 #: The parts each worker process compiles, in this order: about equal CPU time each (on this
-#: 2-core host the step kernel 15 s against the agents' step 8 s and the camera 6-13 s, the
-#: rest 4 s: docs/performance.md, "Start-up"), and the two kernels a step runs in two workers.
-#: The state hash and the cloud first: a node publishes its world with them before anything.
-WORKERS: tuple[tuple[str, ...], ...] = ((STATE_HASH, STEP, "voxel grid"),
-                                        (CLOUD, AGENTS, CAMERA))
+#: 2-core host, alone, the step kernel 12.5 s, the agents' step 7.5 s, the camera 7 s, the
+#: cloud 3 s and the rest 2 s: docs/performance.md, "Start-up"; two compiles side by side
+#: each take about 1.4 times as long), and the two kernels a step runs in two workers. The
+#: state hash and the cloud first: a node publishes its world with them before anything.
+WORKERS: tuple[tuple[str, ...], ...] = ((STATE_HASH, CLOUD, STEP),
+                                        (AGENTS, CAMERA, "voxel grid"))
 #: How often a worker looks whether the process that started it is still there.
 ORPHAN_CHECK_S = 0.2
 #: A worker's line on stdout when a part is in the cache: the prefix, name and seconds.

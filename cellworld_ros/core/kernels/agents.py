@@ -301,7 +301,29 @@ def _ordered(cells, row, lowest_first: bool) -> np.ndarray:
         else:
             first, second = near, _KEY_MASK - k
         keys[c] = (((first << _KEY_BITS | second) << _KEY_BITS | j) << _KEY_BITS) | i
-    return np.argsort(keys)
+    return _argsort(keys)
+
+
+#: Shell sort's gaps (Ciura's, then each about 2.25 times the one before), largest first.
+_GAPS = np.array([88573, 39365, 17496, 7776, 3456, 1536, 701, 301, 132, 57, 23, 10, 4, 1],
+                 dtype=np.int64)
+
+
+@jit
+def _argsort(keys) -> np.ndarray:
+    """The indices that sort ``keys`` (a cell's key is unique: any sort gives this order).
+    A shell sort: numba's own argsort compiled for 1.3 s of the agents' step's first start,
+    for some dozens of cells a tool takes."""
+    order = np.arange(keys.size)
+    for gap in _GAPS:
+        for i in range(gap, keys.size):
+            moving = order[i]
+            j = i
+            while j >= gap and keys[order[j - gap]] > keys[moving]:
+                order[j] = order[j - gap]
+                j -= gap
+            order[j] = moving
+    return order
 
 
 #: ``transfer``'s element for a dig (any matter into the inventory).
