@@ -320,6 +320,46 @@ def test_egocentric_voxels_turn_with_the_front(table):
     np.testing.assert_array_equal(sim.observe_all_voxels(k=3)[0], view)
 
 
+def _view_cell_by_cell(grid, row, k, wall):
+    """observe_voxels' definition, one cell at a time."""
+    from cellworld_ros.core.kernels import agents as kernel
+    fx, fy = ((1, 0), (0, 1), (-1, 0), (0, -1))[kernel.front_quadrant(int(row[kernel.YAW]))]
+    centre = [int(row[kernel.X + c]) + (int(row[kernel.W + c]) - 1) // 2 for c in range(3)]
+    view = np.empty((k, k, k), np.uint8)
+    for u, v, w in np.ndindex(k, k, k):
+        du, dv, dw = u - k // 2, v - k // 2, w - k // 2
+        cell = (centre[0] + du * fx - dv * fy, centre[1] + du * fy + dv * fx, centre[2] + dw)
+        inside = all(0 <= c < n for c, n in zip(cell, grid.shape))
+        view[u, v, w] = grid[cell] if inside else wall
+    return view
+
+
+def test_voxel_views_equal_the_cell_by_cell_definition():
+    """Random grids, bodies (some partly or wholly outside on any axis), headings and sizes;
+    the views written into contiguous and strided outputs from contiguous and strided grids
+    (the kernel copies each column's run of z as one block where its last axis is contiguous)."""
+    from cellworld_ros.core.kernels import agents as kernel
+    rng = np.random.default_rng(30)
+    for trial in range(300):
+        shape = tuple(int(n) for n in rng.integers(1, 12, 3))
+        grid = rng.integers(1, 250, shape).astype(np.uint8)
+        row = np.zeros((1, kernel.COLUMNS), np.int64)
+        for c, n in enumerate(shape):
+            row[0, kernel.X + c] = rng.integers(-4, n + 4)
+            row[0, kernel.W + c] = rng.integers(1, 4)
+        row[0, kernel.YAW] = rng.integers(0, kernel.ONE)
+        k = int(rng.choice([1, 3, 5, 9, 15]))
+        expected = _view_cell_by_cell(grid, row[0], k, 255)
+        strided_grid = np.repeat(grid, 2, axis=2)[:, :, ::2]  # the same cells, z stride 2
+        for source in (grid, strided_grid):
+            out = np.zeros((k, k, k), np.uint8)
+            kernel.observe_voxels(source, row, 0, k, 255, out)
+            np.testing.assert_array_equal(out, expected, err_msg=f"trial {trial}")
+            strided = np.zeros((k, k, 2 * k), np.uint8)[:, :, ::2]
+            kernel.observe_voxels(source, row, 0, k, 255, strided)
+            np.testing.assert_array_equal(strided, expected, err_msg=f"trial {trial}")
+
+
 def test_snapshots_carry_agents_and_old_snapshots_still_load(table, tmp_path):
     grid = floor_world()
     grid[3, 1, 1] = SAND

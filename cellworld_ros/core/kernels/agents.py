@@ -21,6 +21,8 @@ the same moves. Nothing here draws random numbers.
 from __future__ import annotations
 
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from ..jit import jit
 
@@ -449,6 +451,26 @@ def step_agents(grid, ints, carried, tool, free, solid, wall: int, agent_id: int
         _turn(grid, ints, carried, tool, a, free, solid, wall, agent_id, stable, tile, cos, sin)
 
 
+@intrinsic
+def _copy_bytes(typingctx, dst, dst_at, src, src_at, count):
+    """``count`` bytes from byte ``src_at`` of uint8 array ``src``'s data to byte ``dst_at`` of
+    ``dst``'s (no overlap): one memcpy, where numba's slice assignment checks overlap and a loop
+    copies byte by byte."""
+    if not (isinstance(dst, types.Array) and isinstance(src, types.Array)
+            and dst.dtype == types.uint8 and src.dtype == types.uint8):
+        return None
+
+    def codegen(context, builder, sig, args):
+        d = context.make_array(sig.args[0])(context, builder, args[0])
+        s = context.make_array(sig.args[2])(context, builder, args[2])
+        cgutils.raw_memcpy(builder, builder.gep(d.data, [args[1]]),
+                           builder.gep(s.data, [args[3]]), args[4],
+                           context.get_constant(types.intp, 1))
+        return context.get_dummy_value()
+
+    return types.void(dst, types.intp, src, types.intp, types.intp), codegen
+
+
 @jit
 def observe_voxels(grid, ints, a: int, k: int, wall: int, out) -> None:
     """The k x k x k cells around agent ``a`` into ``out`` (uint8), axes (forward, left, up),
@@ -462,24 +484,34 @@ def observe_voxels(grid, ints, a: int, k: int, wall: int, out) -> None:
     ck = row[Z] + (row[H] - 1) // 2
     half = k // 2
     nx, ny, nz = grid.shape
-    # the w of the view that lie inside on z: the same for every column, copied as a run
+    # the w of the view that lie inside on z: the same for every column, copied as one run
     w0 = max(0, half - ck)
     w1 = min(k, nz + half - ck)
+    run = w1 - w0
+    if run < k:  # some or all of every column is outside on z
+        out[...] = wall
+    if run <= 0:
+        return
+    # a run of z is contiguous in both arrays (their last strides one byte): one memcpy each
+    gs, vs = grid.strides, out.strides
+    contiguous = gs[2] == 1 and vs[2] == 1
     for u in range(k):
+        i = ci + (u - half) * fx - half * lx
+        j = cj + (u - half) * fy - half * ly
         for v in range(k):
-            i = ci + (u - half) * fx + (v - half) * lx
-            j = cj + (u - half) * fy + (v - half) * ly
-            column = out[u, v]
-            if 0 <= i < nx and 0 <= j < ny and w0 < w1:
-                for w in range(w0):
-                    column[w] = wall
-                for w in range(w0, w1):
-                    column[w] = grid[i, j, ck + w - half]
-                for w in range(w1, k):
-                    column[w] = wall
-            else:
+            if 0 <= i < nx and 0 <= j < ny:
+                z = ck - half + w0
+                if contiguous:
+                    _copy_bytes(out, u * vs[0] + v * vs[1] + w0, grid,
+                                i * gs[0] + j * gs[1] + z, run)
+                else:
+                    for w in range(run):
+                        out[u, v, w0 + w] = grid[i, j, z + w]
+            elif run == k:  # else filled already
                 for w in range(k):
-                    column[w] = wall
+                    out[u, v, w] = wall
+            i += lx
+            j += ly
 
 
 @jit
