@@ -188,9 +188,12 @@ def threads() -> int:
 def threading_layer() -> str:
     """The threading layer numba loads for parallel kernels (loaded now if none ran yet: the
     step kernel is not one)."""
-    from numba.np.ufunc import parallel
-    parallel._launch_threads()  # what numba's first parallel call does; once
-    return numba.threading_layer()
+    try:
+        from numba.np.ufunc import parallel
+        parallel._launch_threads()  # what numba's first parallel call does; once
+        return numba.threading_layer()
+    except Exception as exc:  # noqa: BLE001 - a private entry point: say so, do not fail
+        return f"unknown ({type(exc).__name__}: {exc})"
 
 
 #: Below this many cells a parallel pass over a grid runs on the calling thread alone: waking the

@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import ElementTable, Simulation, World, count_elements, state_hash
+from ..core import ElementTable, Simulation, World, count_elements, set_threads, state_hash
 from ..core import agents as bodies
-from ..core.jit import CACHE_DIR, source_hash
+from ..core.jit import CACHE_DIR, source_hash, threads
 from ..core.rules import TILE
 
 #: The parts stepping waits for (a step of a world with agents runs both kernels), first.
@@ -43,7 +43,14 @@ STATE_HASH, CLOUD, CAMERA = "state hash", "cloud", "camera"
 
 
 def _step(grid: np.ndarray, table: ElementTable) -> None:
-    Simulation(World.fresh(grid.copy(), table.size), table).step(2)
+    # on two workers where there are two cores (the helpers' loop compiles too), no more: the
+    # crew keeps as many helper threads as the last step had
+    before = threads()
+    set_threads(2)
+    try:
+        Simulation(World.fresh(grid.copy(), table.size), table).step(2)
+    finally:
+        set_threads(before)
 
 
 def _agents(grid: np.ndarray, table: ElementTable) -> None:

@@ -1,14 +1,22 @@
-"""The step's workers on two threads (margolus.StepCrew): whichever thread steps a group, whenever
-a helper joins, and whichever worlds take turns, a world's states are those of one thread."""
+"""The step's workers on helper threads (margolus.StepCrew): whichever thread steps a group,
+whenever a helper joins, whichever worlds take turns and however many workers each step has, a
+world's states are those of one thread."""
 
+import os
+import subprocess
+import sys
+import textwrap
 import threading
 import time
 
 import pytest
 
 from cellworld_ros.core import set_threads
+from cellworld_ros.core.jit import max_threads, threads
 from cellworld_ros.core.kernels import margolus
-from worlds import make_sim, random_grid
+from worlds import ELEMENTS, make_sim, random_grid
+
+pytestmark = pytest.mark.skipif(max_threads() < 2, reason="one numba thread: no helpers")
 
 #: Long enough to end any of these runs; a run that has not ended by then hangs.
 HANG_S = 120.0
@@ -25,11 +33,12 @@ def _hashes(sim, steps, pause_s=0.0):
 
 
 def _one_thread(grid, table, steps, seed):
+    before = threads()
     set_threads(1)
     try:
         return _hashes(make_sim(grid, table, seed=seed), steps)
     finally:
-        set_threads(2)
+        set_threads(before)
 
 
 def _in_time(function):
@@ -101,3 +110,39 @@ def test_two_callers_at_once_each_step_their_own_world(table, grids):
             thread.join()
         return got
     assert _in_time(both) == expected
+
+
+#: Steps one world with 1 to 4 workers by turns (4 numba threads: helpers hired and retired
+#: between steps) and the same world on one thread; prints whether every state was the same.
+_WORKER_COUNTS = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from cellworld_ros.core import load_element_table, set_threads
+    from cellworld_ros.core.kernels import margolus
+    sys.path.insert(0, sys.argv[2])
+    from worlds import make_sim, random_grid
+    table = load_element_table(sys.argv[1])
+    grid = random_grid((40, 24, 20), table, 0.35, 6)
+    counts = [4, 2, 3, 4, 1, 3, 2, 4] * 8
+    sims = [make_sim(grid, table, seed=7) for _ in range(2)]
+    same = True
+    for workers in counts:
+        set_threads(workers)
+        sims[0].step()
+        set_threads(1)
+        sims[1].step()
+        same = same and sims[0].state_hash() == sims[1].state_hash()
+    helpers = len(margolus._the_crew()._threads)
+    print(same, helpers)
+""")
+
+
+def test_steps_with_more_or_fewer_workers_by_turns_keep_one_threads_states(table):
+    test_dir = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", _WORKER_COUNTS, str(ELEMENTS), test_dir],
+                         env={**os.environ, "NUMBA_NUM_THREADS": "4"}, capture_output=True,
+                         text=True, timeout=HANG_S)
+    assert out.returncode == 0, out.stderr[-2000:]
+    same, helpers = out.stdout.split()
+    assert same == "True"
+    assert helpers == "3", "the last step had 4 workers: 3 helpers"

@@ -774,10 +774,15 @@ def step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, p
 
 
 # A step's cue to the crew (StepCrew), an int64 array: how many steps were handed out and how many
-# helper shares of them ended, which arrays they are for, and the step's own arguments.
+# helper shares of them ended, which arrays they are for, and the step's own arguments. The lead
+# writes a step's arguments before it counts the step handed out, and the next step's only once
+# every helper has counted this one ended, so a helper never reads them half written.
 _HANDED, _ENDED, _BINDING, _WORKERS, _OX, _OY, _OZ, _KEY, _USE_STABLE = range(9)
-#: Reads of the cue a waiting thread makes before it sleeps: about a millisecond (1 ns each).
+#: Reads of the cue a waiting thread makes before it sleeps: about a millisecond (0.3-1 ns
+#: each, by host).
 SPIN_READS = 1_000_000
+#: How long a retiring helper may take to end (it ends within one SPIN_READS wait, or a wake-up).
+RETIRE_TIMEOUT_S = 5.0
 
 
 @jit
@@ -790,114 +795,163 @@ def _wait_until(cue, index, target, reads) -> bool:
 
 
 @jit
-def _serve(grid, tables, stable, dirty, counts, paths, taken, cue, binding, worker, seen, reads,
-           lead) -> int:
-    """A worker's part of steps handed out on ``cue``, with the GIL released. ``seen``: how many
-    steps were handed out before (the count it has had).
+def _hand_out(cue, taken) -> None:
+    """Zero the group counters, then count the next step handed out (a release store: a helper
+    that sees the count sees the counters and the arguments written before it)."""
+    taken[:] = 0
+    store_release(cue, _HANDED, cue[_HANDED] + 1)
 
-    A helper (not ``lead``) waits for the next step, takes its share, counts it ended, again;
-    back to Python (returning the new count) when none came within ``reads`` reads of the
-    count, or the next is for other arrays than ``binding``'s. The caller of a step
-    (``lead``, its arguments written into the cue) hands it out (a release store of the count:
-    a helper that sees the count sees the rest), steps as worker 0 and waits for the helpers'
-    shares to end: the new count, or -1 if they did not end within ``reads`` reads."""
-    if lead:
-        taken[:] = 0
-        ended = cue[_ENDED] + cue[_WORKERS] - 1
-        store_release(cue, _HANDED, seen + 1)
-    elif not _wait_until(cue, _HANDED, seen + 1, reads) or cue[_BINDING] != binding:
+
+@jit
+def _serve(grid, tables, stable, dirty, counts, paths, taken, cue, binding, worker, seen, reads,
+           ended) -> int:
+    """A worker's share of the steps handed out on ``cue``, with the GIL released. ``seen``: how
+    many steps were handed out before the next one it takes.
+
+    A helper (not ``lead``) waits for the next step, takes its share, counts it ended, and again;
+    back to Python (returning the new count) when none came within ``reads`` reads of the count,
+    or the next is for other arrays than ``binding``'s (it has not taken that one). The step's
+    lead (``ended``: the count of helper shares ended it waits for, taken before it handed the
+    step out; 0 for a helper) steps as worker 0 and waits for every helper's share to end: the
+    new count, or -1 if they had not ended within ``reads`` reads."""
+    lead = ended > 0
+    if not lead and (not _wait_until(cue, _HANDED, seen + 1, reads)
+                     or cue[_BINDING] != binding):
         return seen
     while True:
         seen += 1
-        workers = cue[_WORKERS]
-        if worker < workers:
-            step_worker(grid, (cue[_OX], cue[_OY], cue[_OZ]), np.uint64(cue[_KEY]), tables,
-                        stable, dirty, cue[_USE_STABLE] != 0, counts, paths, worker, workers,
-                        taken)
-            if not lead:
-                fetch_add(cue, _ENDED)
+        step_worker(grid, (cue[_OX], cue[_OY], cue[_OZ]), np.uint64(cue[_KEY]), tables, stable,
+                    dirty, cue[_USE_STABLE] != 0, counts, paths, worker, cue[_WORKERS], taken)
         if lead:
             return seen if _wait_until(cue, _ENDED, ended, reads) else -1
+        fetch_add(cue, _ENDED)
         if not _wait_until(cue, _HANDED, seen + 1, reads) or cue[_BINDING] != binding:
             return seen
 
 
 class StepCrew:
-    """Helper threads (daemons, ``size`` at most) that step with a caller of
-    :func:`step_world`, each running :func:`_serve`.
+    """Helper threads (daemons) that step with a caller of :func:`step_world`, each running
+    :func:`_serve`: exactly ``workers - 1`` of them for a step of ``workers`` (hired or retired
+    between steps), and every one takes a share of every step, so that none is ever behind.
 
     A helper waits for the next step a little while reading the cue, like an OpenMP thread,
     and only then sleeps on a condition: woken from sleep at every step, a helper cost more than
     a small world's whole step on a VM whose idle vCPUs are descheduled. The step's arrays are
     bound once per world (a new binding sends each helper back to Python for them), so that a
-    helper takes its share without the GIL. One step at a time: a caller that finds the crew
-    busy steps alone (a worker takes whatever the others leave, so a helper that comes late
-    only finds less to do)."""
+    helper takes its share without the GIL. One step at a time (:attr:`busy`). A helper that is
+    late only finds fewer groups left: a worker takes whatever the others leave."""
 
     def __init__(self, size: int) -> None:
-        self.size = size
+        self.size = size  # helpers at most
         self.busy = threading.Lock()
+        self.broken = False  # a helper ended: steps are taken on the caller's thread alone
         self._changed = threading.Condition()
         self._cue = np.zeros(9, dtype=np.int64)
+        self._key = self._cue[_KEY:_KEY + 1].view(np.uint64)  # the key's bits, unsigned
         self._arrays: tuple = ()
         self._threads: list[threading.Thread] = []
+        self._wanted = 0  # helpers with a higher number end
         self._asleep = 0  # helpers waiting on _changed
 
     def step(self, grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
              workers: int) -> None:
-        """:func:`step_world` with ``workers`` (at most ``size + 1``) on the crew; the caller
+        """:func:`step_world` with ``workers`` (fewer where no more threads start); the caller
         holds :attr:`busy`."""
+        self._staff(min(workers, self.size + 1) - 1)
+        workers = len(self._threads) + 1
+        if workers == 1:
+            step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0,
+                        1, new_taken())
+            return
         arrays = (grid, tables, stable, dirty, counts, paths)
         if len(self._arrays) != len(arrays) + 1 or any(
                 a is not b for a, b in zip(arrays, self._arrays)):
             with self._changed:
                 self._arrays = (*arrays, new_taken(self.size + 1))
                 self._cue[_BINDING] += 1
-        while len(self._threads) < workers - 1:
-            self._hire()
-        if self._asleep:
-            self._wake()
         cue = self._cue
         ended = int(cue[_ENDED]) + workers - 1
         cue[_WORKERS], cue[_USE_STABLE] = workers, use_stable
         cue[_OX], cue[_OY], cue[_OZ] = offsets
-        cue[_KEY] = np.array(key, dtype=np.uint64).view(np.int64)
-        if _serve(*self._arrays, cue, cue[_BINDING], 0, cue[_HANDED], SPIN_READS, True) < 0:
-            # a helper fell asleep just as the step was handed out (it finds no group left
-            # now, but the step is not over until it has counted its share ended)
-            while not _wait_until(cue, _ENDED, ended, SPIN_READS):
-                self._wake()
+        self._key[0] = key
+        seen = int(cue[_HANDED])
+        _hand_out(cue, self._arrays[-1])
+        with self._changed:  # under the lock: a helper that is about to sleep sees the step
+            if self._asleep:
+                self._changed.notify_all()
+        if _serve(*self._arrays, cue, cue[_BINDING], 0, seen, SPIN_READS, ended) < 0:
+            self._await(ended)
+
+    def _await(self, ended: int) -> None:
+        """Until the helpers have counted ``ended`` shares: none may still write once the step
+        returns, nor miss the next (an interrupt is raised again after)."""
+        interrupted: BaseException | None = None
+        while not _wait_until(self._cue, _ENDED, ended, SPIN_READS):
+            try:
+                if not all(thread.is_alive() for thread in self._threads):
+                    self.broken = True
+                    msg = "a stepping helper thread ended during a step"
+                    raise RuntimeError(msg)
                 time.sleep(1e-4)
+            except (KeyboardInterrupt, SystemExit) as exc:
+                interrupted = interrupted or exc
+        if interrupted is not None:
+            raise interrupted
 
-    def _wake(self) -> None:
+    def _staff(self, helpers: int) -> None:
+        """Hire or retire helpers, between steps, until there are ``helpers`` (or as many as
+        could start)."""
+        if helpers == len(self._threads):
+            return
         with self._changed:
+            self._wanted = helpers
             self._changed.notify_all()
-
-    def _hire(self) -> None:
-        # it starts from the count now: the next step handed out is its first
-        thread = threading.Thread(target=self._work, daemon=True,
-                                  args=(len(self._threads) + 1, int(self._cue[_HANDED])),
-                                  name=f"cellworld_step_{len(self._threads) + 1}")
-        self._threads.append(thread)
-        thread.start()
+        for thread in self._threads[helpers:]:
+            thread.join(RETIRE_TIMEOUT_S)
+            if thread.is_alive():
+                self.broken = True
+        del self._threads[helpers:]
+        while len(self._threads) < helpers:
+            worker = len(self._threads) + 1
+            # it starts from the count now: the next step handed out is its first
+            thread = threading.Thread(target=self._work, args=(worker, int(self._cue[_HANDED])),
+                                      name=f"cellworld_step_{worker}", daemon=True)
+            try:
+                thread.start()
+            except RuntimeError:  # no more threads in this process: step with fewer
+                with self._changed:
+                    self._wanted = len(self._threads)
+                return
+            self._threads.append(thread)
 
     def _work(self, worker: int, seen: int) -> None:
         while True:
             with self._changed:
-                if self._cue[_HANDED] == seen:  # nothing for a while: sleep until a notice
+                while self._cue[_HANDED] == seen:  # no step for a while
+                    if worker > self._wanted:
+                        return
                     self._asleep += 1
                     self._changed.wait()
                     self._asleep -= 1
                 binding, arrays = int(self._cue[_BINDING]), self._arrays
-            seen = _serve(*arrays, self._cue, binding, worker, seen, SPIN_READS, False)
+            seen = _serve(*arrays, self._cue, binding, worker, seen, SPIN_READS, 0)
 
 
 _crew: StepCrew | None = None
+_crew_made = threading.Lock()
+
+
+def _the_crew() -> StepCrew:
+    global _crew
+    with _crew_made:
+        if _crew is None:
+            _crew = StepCrew(max_threads() - 1)
+        return _crew
 
 
 def _forget_crew() -> None:
-    global _crew
-    _crew = None  # a forked child has none of its parent's threads
+    global _crew, _crew_made
+    _crew, _crew_made = None, threading.Lock()  # a forked child has none of its parent's threads
 
 
 os.register_at_fork(after_in_child=_forget_crew)
@@ -919,23 +973,21 @@ def step_world(grid: np.ndarray, offsets: tuple[int, int, int], key: np.uint64,
 
     ``workers`` (Simulation.step passes numba's thread count) share out the groups: the
     calling thread is worker 0 and the threads of a :class:`StepCrew` the others, each running
-    the serial kernel :func:`step_worker` with the GIL released. Not a numba parallel loop:
-    compiling one around the serial kernel took 23 s of two cores against the kernel's own 9
+    the serial kernel :func:`step_worker` with the GIL released. Not a numba parallel loop: the
+    step kernel's cold compile took 24 s with one around the kernel, 13 s of it for the loop
     (its lowering optimises the whole linked kernel again, and more than once), the longest
     part of a cold start. Which worker steps a group never changes the result: the blocks of a
-    step are independent, and the counts are kept per group."""
-    global _crew
+    step are independent, and the counts are kept per group. A caller that finds the crew busy
+    (another thread's step) steps alone."""
     if workers > 1:
-        if _crew is None:
-            _crew = StepCrew(max_threads() - 1)
-        workers = min(workers, _crew.size + 1)
-        if workers > 1 and _crew.busy.acquire(blocking=False):
+        crew = _the_crew()
+        if not crew.broken and crew.busy.acquire(blocking=False):
             try:
-                _crew.step(grid, offsets, key, tables, stable, dirty, use_stable, counts,
-                           paths, workers)
+                crew.step(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
+                          workers)
+                return
             finally:
-                _crew.busy.release()
-            return
+                crew.busy.release()
     step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0, 1,
                 new_taken())
 
