@@ -7,10 +7,11 @@
 
      - Transports: clouds and images are far above the default shared-memory segment (512 KB),
        where they are lost or slow. A 100 MB segment carries them; UDPv4 stays for other hosts.
-       With discovery kept to this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) the node
-       uses a copy without the cellworld_udp line of userTransports (cellworld_ros/ros/
-       middleware.py): rmw_fastrtps then adds a loopback UDP transport of its own, and beside
-       this one a subscriber that was up before the node found it only seconds later.
+       With discovery kept to this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, no
+       ROS_STATIC_PEERS) the node uses a copy without cellworld_udp in userTransports
+       (cellworld_ros/ros/middleware.py): UDP on this host then comes from what rmw_fastrtps sets
+       up for it, and with this transport beside that, a subscriber that was up before the node
+       often found it only at its next periodic announcement, seconds later.
      - Writers publish synchronously with a history that grows as needed (what rmw_fastrtps
        does by default), except the large ones (the cloud, the markers, the default camera's
        images): they publish asynchronously. publish() returns once the sample is in the
