@@ -35,6 +35,8 @@ DEFAULT_SIZE = (1, 1, 2)
 DEFAULT_CAPACITY = 1000
 MAX_CAPACITY = 1_000_000
 MAX_COUNT = 1_000_000
+#: Integers up to this magnitude are exact in float64 (check_integers' fast path).
+_EXACT = 2**53
 #: How far (Chebyshev, cells) a tool may reach from the body at most.
 MAX_REACH = 8
 #: Largest egocentric view (cells per side).
@@ -83,9 +85,12 @@ class Agents:
         """Add an agent's row at its place in name order; returns its index."""
         a = int(np.searchsorted(np.array(self.names, dtype=object), name)) if self.names else 0
         self.names.insert(a, name)
-        self.ints = np.insert(self.ints, a, row, axis=0)
-        self.carried = np.insert(self.carried, a, 0, axis=0)
-        self.tool = np.insert(self.tool, a, 0, axis=0)
+        # concatenated pieces rather than np.insert (the same new arrays, a fifth of the time:
+        # an env's reset adds a body)
+        zeros = np.zeros((1, self.carried.shape[1]), np.int64)
+        self.ints = np.concatenate((self.ints[:a], row[None], self.ints[a:]))
+        self.carried = np.concatenate((self.carried[:a], zeros, self.carried[a:]))
+        self.tool = np.concatenate((self.tool[:a], zeros, self.tool[a:]))
         return a
 
     def delete(self, a: int) -> None:
@@ -206,6 +211,11 @@ def check_name(name: object) -> str:
 
 def check_integers(what: str, values, count: int, low: int, high: int) -> tuple[int, ...]:
     """``count`` whole numbers from ``low`` to ``high``; EditError otherwise."""
+    if type(values) in (tuple, list) and len(values) == count and all(
+            type(v) is int and low <= v <= high and -_EXACT <= v <= _EXACT for v in values):
+        # plain ints in range, the usual call: what the float64 path below returns for them
+        # (exact below 2**53), without its six NumPy calls
+        return tuple(values)
     try:
         array = np.asarray(values, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
@@ -376,15 +386,16 @@ def add(world: World, tables: AgentTables, stable: np.ndarray, name: str, cell, 
     cell = check_integers("cell", cell, 3, -(2**40), 2**40)
     yaw = check_number("yaw", yaw)
     capacity = check_integers("capacity", [capacity], 1, 0, MAX_CAPACITY)[0]
-    lo, hi = np.array(cell), np.array(cell) + np.array(size) - 1
-    if (lo < 0).any() or (hi >= np.array(shape)).any():
+    # on Python ints: a handful of values, where NumPy's calls cost an env's reset more
+    lo, hi = cell, tuple(c + s - 1 for c, s in zip(cell, size))
+    if min(lo) < 0 or any(h >= n for h, n in zip(hi, shape)):
         msg = (f"a body of size {list(size)} at cell {list(cell)} reaches outside the world of "
                f"{list(shape)} cells")
         raise EditError(msg)
     body = world.grid[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1]
     if body.any():
         first = np.argwhere(body)[0]
-        occupied = tuple(int(v) for v in lo + first)
+        occupied = tuple(int(v) for v in np.array(lo) + first)
         msg = (f"cell {list(occupied)} of the new body holds "
                f"{tables.names[int(body[tuple(first)])]}; every body cell must be vacuum")
         raise EditError(msg)

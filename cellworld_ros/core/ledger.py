@@ -85,6 +85,10 @@ class Ledger:
 
 def undefined_ids(grid: np.ndarray, defined) -> list[int]:
     """The ids present in ``grid`` that are not in ``defined`` (sorted)."""
+    defined = set(defined)
+    top = int(grid.max()) if grid.size else 0
+    if defined.issuperset(range(top + 1)):
+        return []  # every id up to the largest present is defined: a max, not a count
     present = np.flatnonzero(count_elements(grid, 256)).tolist()
     return sorted(set(present) - set(defined))
 

@@ -420,3 +420,50 @@ def test_scene_agents_stand_on_the_ground_and_reset_to_their_poses(table):
     with pytest.raises(Exception, match=r"agents\[0\]"):
         build_world(scene_from_dict({"size": [4, 4, 4], "agents": [{"name": "a", "cell": [0, 0, -1]}]},
                                     name="bad"), table)
+
+
+def test_whole_number_checks_take_plain_ints_as_the_float_path_does():
+    """check_integers' fast path for tuples and lists of plain ints gives what the float64
+    path gives and refuses what it refuses (out of range, bools, floats, wrong counts)."""
+    from cellworld_ros.core.agents import check_integers
+    for values in ([3, 0, 7], (0, -5, 2**40), (1, 1, 1), [2**40 + 1, 0, 0], (True, 1, 1),
+                   [1.0, 2, 3], (1, 2), [1, 2, 3, 4], (-(2**40) - 1, 0, 0), np.array([1, 2, 3])):
+        try:
+            fast = check_integers("cell", values, 3, -(2**40), 2**40)
+        except EditError as error:
+            fast = str(error)
+        try:
+            slow = check_integers("cell", np.asarray(values, dtype=object), 3, -(2**40), 2**40)
+        except EditError as error:
+            slow = str(error)
+        assert fast == slow and type(fast) is type(slow), values
+        assert isinstance(fast, str) or all(type(v) is int for v in fast)
+
+
+def test_bodies_added_out_of_name_order_keep_their_rows(table):
+    sim = make_sim(floor_world((10, 10, 4)), table)
+    for n, name in enumerate(["c", "a", "d", "b"]):
+        sim.add_agent(name, (n, 0, 1), capacity=10 + n)
+    agents = sim.world.agents
+    assert agents.names == ["a", "b", "c", "d"]
+    assert [sim.agent(x).cells[0] for x in agents.names] == [(1, 0, 1), (3, 0, 1), (0, 0, 1),
+                                                            (2, 0, 1)]
+    assert [sim.agent(x).capacity for x in agents.names] == [11, 13, 10, 12]
+    assert agents.ints.dtype == agents.carried.dtype == agents.tool.dtype == np.int64
+    assert agents.carried.shape == agents.tool.shape == (4, sim.table.size)
+    assert not agents.carried.any() and not agents.tool.any()
+
+
+def test_ids_the_table_does_not_define_are_found_below_and_above_its_largest():
+    from cellworld_ros.core.ledger import undefined_ids
+    grid = np.zeros((4, 4, 4), np.uint8)
+    assert undefined_ids(grid, [0, 1, 3]) == []
+    grid[0, 0, 0], grid[1, 1, 1] = 3, 1
+    assert undefined_ids(grid, [0, 1, 3]) == []
+    grid[2, 2, 2] = 2  # a gap in the table's ids
+    assert undefined_ids(grid, [0, 1, 3]) == [2]
+    assert undefined_ids((grid == 1).astype(np.uint8), [0, 2]) == [1]  # below the largest defined
+    assert undefined_ids(np.where(grid == 2, 2, 0).astype(np.uint8), [0, 1, 3]) == [2]
+    grid[3, 3, 3] = 200
+    assert undefined_ids(grid, iter([0, 1, 3])) == [2, 200]
+    assert undefined_ids(np.zeros((0, 4, 4), np.uint8), [0]) == []
