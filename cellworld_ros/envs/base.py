@@ -61,6 +61,28 @@ def element_table() -> ElementTable:
     return load_element_table(config_dir() / "elements.yaml")
 
 
+def _distances(x0: int, x1: int, y0: int, y1: int, px, py) -> np.ndarray:
+    """The distance (cells) of every column of x0..x1-1, y0..y1-1 (x down, y across) to the
+    point (px, py): ``np.hypot`` of the offsets, for whole-number points a slice of a table of
+    them (the same float64 inputs, so the same numbers; a reset's two hypots of 900 columns
+    were most of drawing its starts)."""
+    if type(px) is int and type(py) is int:
+        n = max(x1 - px, px - x0, y1 - py, py - y0, 1)
+        table = _offset_distances(1 << (n - 1).bit_length())  # one table per power of two
+        m = table.shape[0] // 2
+        return table[x0 - px + m:x1 - px + m, y0 - py + m:y1 - py + m]
+    return np.hypot(np.arange(x0, x1)[:, None] - px, np.arange(y0, y1)[None, :] - py)
+
+
+@cache
+def _offset_distances(n: int) -> np.ndarray:
+    """``np.hypot(i, j)`` for the whole offsets i, j from -n to n - 1, at [i + n, j + n]."""
+    offsets = np.arange(-n, n)
+    table = np.hypot(offsets[:, None], offsets[None, :])
+    table.flags.writeable = False  # shared by every reset
+    return table
+
+
 @dataclass
 class Layout:
     """What a task's :meth:`CellworldEnv._generate` returns: the initial grid, one start cell
@@ -382,8 +404,7 @@ class CellworldEnv(gymnasium.Env):
         ground = grid[x0:x1, y0:y1, z - 1:z + 2]
         free = (ground[:, :, 1] == 0) & (ground[:, :, 2] == 0) & self._solid[ground[:, :, 0]]
         if near:
-            xs, ys = np.arange(x0, x1)[:, None], np.arange(y0, y1)[None, :]
-            nearest = functools.reduce(np.minimum, [np.hypot(xs - px, ys - py)
+            nearest = functools.reduce(np.minimum, [_distances(x0, x1, y0, y1, px, py)
                                                     for px, py in near])
             free &= (nearest >= closest) & (nearest <= farthest)
         candidates = np.flatnonzero(free)

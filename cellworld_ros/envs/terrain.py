@@ -7,6 +7,8 @@ task passes the numbers it drew from its ``np_random``, so that the reset seed d
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 #: Stone layers under the ground: the ground level (the lowest free cell of a column) is FLOOR.
@@ -35,16 +37,28 @@ def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
     nx, ny, _ = grid.shape
     # only the columns within the radius can rise (an env reset draws a few mounds)
     reach = int(np.ceil(radius))
-    x0, x1 = max(centre[0] - reach, 0), min(centre[0] + reach + 1, nx)
-    y0, y1 = max(centre[1] - reach, 0), min(centre[1] + reach + 1, ny)
+    cx, cy = centre
+    x0, x1 = max(cx - reach, 0), min(cx + reach + 1, nx)
+    y0, y1 = max(cy - reach, 0), min(cy + reach + 1, ny)
     if x0 >= x1 or y0 >= y1:
         return
-    # broadcast (x down, y across) rather than meshgrid: the same numbers, a tenth of the time
-    r = np.hypot(np.arange(x0, x1)[:, None] - centre[0], np.arange(y0, y1)[None, :] - centre[1])
-    tops = np.ceil(height * np.clip(1.0 - r / radius, 0.0, None)).astype(np.int64)
+    # the cone's heights over its whole square, cut where the world's edge clips it
+    tops = _cone(radius, height, reach)[x0 - cx + reach:x1 - cx + reach,
+                                        y0 - cy + reach:y1 - cy + reach]
     for k in range(height):
         layer = grid[x0:x1, y0:y1, FLOOR + k]
         layer[(tops > k) & (layer == 0)] = element
+
+
+@functools.lru_cache(maxsize=64)
+def _cone(radius: float, height: int, reach: int) -> np.ndarray:
+    """A cone's column heights at the offsets -reach..reach from its centre (x down, y across):
+    the heights depend on the offsets alone, so a reset's mounds share one computation."""
+    offsets = np.arange(-reach, reach + 1)
+    r = np.hypot(offsets[:, None], offsets[None, :])
+    tops = np.ceil(height * np.clip(1.0 - r / radius, 0.0, None)).astype(np.int64)
+    tops.flags.writeable = False  # shared by every call
+    return tops
 
 
 def pit(grid: np.ndarray, lo: tuple[int, int], hi: tuple[int, int], element: int,

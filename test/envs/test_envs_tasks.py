@@ -171,3 +171,33 @@ def test_parallel_rewards_are_each_agents_in_dig_and_the_teams_in_build():
                 returns[a] += r
         assert returns["agent_0"] > 0
         assert returns["agent_1"] == (0.0 if own else returns["agent_0"])
+
+
+def test_reset_geometry_tables_give_the_numbers_computed_directly():
+    """The tables a reset slices (the cone of a mound, the distances of start columns to
+    whole-number points) hold what np.hypot of the same offsets gives, bit for bit, at edges
+    and corners of the world too."""
+    from cellworld_ros.envs.base import _distances
+    from cellworld_ros.envs import terrain
+    rng = np.random.default_rng(30)
+    for _ in range(2000):
+        x0, y0 = (int(v) for v in rng.integers(0, 30, 2))
+        x1, y1 = x0 + int(rng.integers(1, 12)), y0 + int(rng.integers(1, 12))
+        for px, py in ((int(rng.integers(-9, 45)), int(rng.integers(-9, 45))), (2.5, 7.5)):
+            direct = np.hypot(np.arange(x0, x1)[:, None] - px, np.arange(y0, y1)[None, :] - py)
+            got = _distances(x0, x1, y0, y1, px, py)
+            assert got.shape == direct.shape and got.tobytes() == direct.tobytes()
+    for _ in range(500):
+        shape = (int(rng.integers(1, 20)), int(rng.integers(1, 20)), 12)
+        grid = (rng.integers(0, 3, shape) * (rng.random(shape) < 0.3)).astype(np.uint8)
+        centre = (int(rng.integers(-6, shape[0] + 6)), int(rng.integers(-6, shape[1] + 6)))
+        radius, height = float(rng.choice([0.5, 1.0, 2.5, 3.0, 4.2])), int(rng.integers(1, 6))
+        expected = grid.copy()
+        for i, j in np.ndindex(shape[:2]):  # the cone's definition, column by column
+            top = np.ceil(height * max(1.0 - np.hypot(i - centre[0], j - centre[1]) / radius,
+                                       0.0))
+            for k in range(int(top)):
+                if expected[i, j, terrain.FLOOR + k] == 0:
+                    expected[i, j, terrain.FLOOR + k] = 9
+        terrain.mound(grid, centre, radius, height, 9)
+        np.testing.assert_array_equal(grid, expected)
