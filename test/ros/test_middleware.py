@@ -11,6 +11,7 @@ import pytest
 from cellworld_ros.client import NodeProcess
 from cellworld_ros.ros import middleware
 from cellworld_ros.ros.paths import config_dir
+from fastdds import UDP_ONLY
 
 PROFILE = config_dir() / middleware.FASTDDS_PROFILE
 
@@ -89,24 +90,9 @@ _UDP_SUBSCRIBER = textwrap.dedent("""
         client.wait_for(clouds, timeout=120)
         print(clouds[0].width, flush=True)
 """)
-_UDP_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type></transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="udp_only" is_default_profile="true">
-    <rtps>
-      <userTransports><transport_id>udp</transport_id></userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
-    </rtps>
-  </participant>
-</profiles>
-"""
-
-
 def test_a_subscriber_with_udp_alone_gets_the_cloud_on_this_host(tmp_path, private):
     profile = tmp_path / "udp_only.xml"
-    profile.write_text(_UDP_ONLY)
+    profile.write_text(UDP_ONLY)
     local = {k: v for k, v in os.environ.items() if k not in (
         "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE",
         "FASTDDS_DEFAULT_PROFILES_FILE")}

@@ -21,26 +21,13 @@ import time
 import pytest
 
 from cellworld_ros.client import NODE_COMMAND, NodeProcess
+from fastdds import UDP_ONLY
 
 PID = os.getpid() % 100000
 SIM, CONTROL = f"cw{PID}sim", f"cw{PID}ctl"  # the two "machines"
 SIM_IF, CONTROL_IF = f"cw{PID}a", f"cw{PID}b"  # interface names: at most 15 characters
 SIM_ADDRESS, CONTROL_ADDRESS = "192.0.2.1", "192.0.2.2"
 CAMERA = (160, 120)
-
-UDP_ONLY = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type></transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="udp_only" is_default_profile="true">
-    <rtps>
-      <userTransports><transport_id>udp</transport_id></userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
-    </rtps>
-  </participant>
-</profiles>
-"""
 
 #: The controller, run in its own namespace: prints one JSON line of what it did and got.
 CONTROLLER = r"""
