@@ -99,9 +99,15 @@ class Simulation:
                   capacity: int = bodies.DEFAULT_CAPACITY) -> AgentState:
         """A new body of ``size`` cells whose lowest cell is ``cell``, heading ``yaw`` radians
         (0 = +x, counter-clockwise); every body cell must be vacuum."""
-        a = bodies.add(self.world, self._agent_tables, self._stable, name, cell, yaw, size,
-                       capacity)
-        return self._state(a)
+        return self._state(self.add_body(name, cell, yaw, size, capacity))
+
+    def add_body(self, name: str, cell, yaw: float = 0.0, size=bodies.DEFAULT_SIZE,
+                 capacity: int = bodies.DEFAULT_CAPACITY) -> int:
+        """:meth:`add_agent` returning the new agent's index instead of its
+        :class:`AgentState` (an env's reset has no use for one, and building it cost a
+        fifth of the reset's add)."""
+        return bodies.add(self.world, self._agent_tables, self._stable, name, cell, yaw, size,
+                          capacity)
 
     def remove_agent(self, name: str) -> ToolResult:
         """Take a body out; what it carried goes back around it (``returned``), what does not

@@ -213,7 +213,7 @@ class CellworldEnv(gymnasium.Env):
         self.sim = Simulation(world, self.table)
         for name, cell in zip(self.names, layout.starts):
             yaw = START_YAWS[int(self.np_random.integers(len(START_YAWS)))]
-            self.sim.add_agent(name, tuple(int(c) for c in cell), yaw=yaw)
+            self.sim.add_body(name, tuple(int(c) for c in cell), yaw=yaw)
         self.goal = layout.goal
         self._episode += 1
         self._steps = 0

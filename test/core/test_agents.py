@@ -467,3 +467,13 @@ def test_ids_the_table_does_not_define_are_found_below_and_above_its_largest():
     grid[3, 3, 3] = 200
     assert undefined_ids(grid, iter([0, 1, 3])) == [2, 200]
     assert undefined_ids(np.zeros((0, 4, 4), np.uint8), [0]) == []
+
+
+def test_add_body_is_add_agent_without_the_state(table):
+    one, other = make_sim(floor_world(), table), make_sim(floor_world(), table)
+    state = one.add_agent("b", (2, 1, 1), yaw=0.3, capacity=7)
+    assert other.add_body("b", (2, 1, 1), yaw=0.3, capacity=7) == 0
+    assert other.add_body("a", (5, 1, 1)) == 0  # name order
+    assert other.agent("b") == state
+    one.add_agent("a", (5, 1, 1))
+    assert one.state_hash() == other.state_hash()
