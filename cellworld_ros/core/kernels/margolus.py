@@ -851,15 +851,17 @@ class StepCrew:
         self._arrays: tuple = ()
         self._threads: list[threading.Thread] = []
         self._wanted = 0  # helpers with a higher number end
+        self._retiring: list[threading.Thread] = []
         self._asleep = 0  # helpers waiting on _changed
 
     def step(self, grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
              workers: int) -> None:
         """:func:`step_world` with ``workers`` (fewer where no more threads start); the caller
-        holds :attr:`busy`."""
+        holds :attr:`busy`. Once the step is handed out it returns, or raises (an interrupt
+        included), only after every helper's share has ended."""
         self._staff(min(workers, self.size + 1) - 1)
         workers = len(self._threads) + 1
-        if workers == 1:
+        if workers == 1 or self.broken:
             step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0,
                         1, new_taken())
             return
@@ -875,19 +877,26 @@ class StepCrew:
         cue[_OX], cue[_OY], cue[_OZ] = offsets
         self._key[0] = key
         seen = int(cue[_HANDED])
-        _hand_out(cue, self._arrays[-1])
-        with self._changed:  # under the lock: a helper that is about to sleep sees the step
-            if self._asleep:
-                self._changed.notify_all()
-        if _serve(*self._arrays, cue, cue[_BINDING], 0, seen, SPIN_READS, ended) < 0:
-            self._await(ended)
+        try:
+            _hand_out(cue, self._arrays[-1])
+            with self._changed:  # under the lock: a helper that is about to sleep sees the step
+                if self._asleep:
+                    self._changed.notify_all()
+            _serve(*self._arrays, cue, cue[_BINDING], 0, seen, SPIN_READS, ended)
+        finally:
+            # none may still write once this returns, nor miss the next step's count; also
+            # where an interrupt came while the step was handed out
+            if int(cue[_HANDED]) > seen:
+                self._await(ended)
 
     def _await(self, ended: int) -> None:
-        """Until the helpers have counted ``ended`` shares: none may still write once the step
-        returns, nor miss the next (an interrupt is raised again after)."""
+        """Until the helpers have counted ``ended`` shares (an interrupt meanwhile is raised
+        again after)."""
         interrupted: BaseException | None = None
-        while not _wait_until(self._cue, _ENDED, ended, SPIN_READS):
+        while True:
             try:
+                if _wait_until(self._cue, _ENDED, ended, SPIN_READS):
+                    break
                 if not all(thread.is_alive() for thread in self._threads):
                     self.broken = True
                     msg = "a stepping helper thread ended during a step"
@@ -900,29 +909,34 @@ class StepCrew:
 
     def _staff(self, helpers: int) -> None:
         """Hire or retire helpers, between steps, until there are ``helpers`` (or as many as
-        could start)."""
-        if helpers == len(self._threads):
+        could start). A retiree still running after RETIRE_TIMEOUT_S breaks the crew."""
+        if helpers == len(self._threads) and not self._retiring:
             return
         with self._changed:
             self._wanted = helpers
             self._changed.notify_all()
-        for thread in self._threads[helpers:]:
-            thread.join(RETIRE_TIMEOUT_S)
-            if thread.is_alive():
-                self.broken = True
+        # kept until they have ended, through an interrupt of the join too
+        self._retiring += self._threads[helpers:]
         del self._threads[helpers:]
+        for thread in self._retiring:
+            thread.join(RETIRE_TIMEOUT_S)
+        if any(thread.is_alive() for thread in self._retiring):
+            self.broken = True
+            return
+        self._retiring = []
         while len(self._threads) < helpers:
             worker = len(self._threads) + 1
             # it starts from the count now: the next step handed out is its first
             thread = threading.Thread(target=self._work, args=(worker, int(self._cue[_HANDED])),
                                       name=f"cellworld_step_{worker}", daemon=True)
+            self._threads.append(thread)  # counted even if an interrupt ends start()'s wait
             try:
                 thread.start()
             except RuntimeError:  # no more threads in this process: step with fewer
+                self._threads.pop()
                 with self._changed:
                     self._wanted = len(self._threads)
                 return
-            self._threads.append(thread)
 
     def _work(self, worker: int, seen: int) -> None:
         while True:
