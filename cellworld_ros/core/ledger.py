@@ -90,7 +90,7 @@ def undefined_ids(grid: np.ndarray, defined) -> list[int]:
     if defined.issuperset(range(top + 1)):
         return []  # every id up to the largest present is defined: a max, not a count
     present = np.flatnonzero(count_elements(grid, 256)).tolist()
-    return sorted(set(present) - set(defined))
+    return sorted(set(present) - defined)
 
 
 def count_elements(grid: np.ndarray, size: int) -> np.ndarray:

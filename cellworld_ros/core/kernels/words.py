@@ -60,11 +60,16 @@ def prefetch(typingctx, array, index):
     return signature, codegen
 
 
+def _int64_at(array, index) -> bool:
+    """Whether ``array[index]`` is an int64 element of an array (the atomics' operand)."""
+    return (isinstance(array, types.Array) and array.dtype == types.int64
+            and isinstance(index, types.Integer))
+
+
 @intrinsic
 def fetch_add(typingctx, array, index):
     """Add 1 to ``array[index]`` (int64, contiguous) atomically; its value before."""
-    if not (isinstance(array, types.Array) and array.dtype == types.int64
-            and isinstance(index, types.Integer)):
+    if not _int64_at(array, index):
         return None  # numba then reports the call as not typed for these arguments
     signature = types.int64(array, index)
 
@@ -73,11 +78,6 @@ def fetch_add(typingctx, array, index):
         one = ir.Constant(ir.IntType(64), 1)
         return builder.atomic_rmw("add", builder.gep(data, [args[1]]), one, "acq_rel")
     return signature, codegen
-
-
-def _int64_at(array, index) -> bool:
-    return (isinstance(array, types.Array) and array.dtype == types.int64
-            and isinstance(index, types.Integer))
 
 
 @intrinsic
