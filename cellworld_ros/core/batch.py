@@ -21,7 +21,7 @@ from numba import prange
 from . import agents as bodies
 from .elements import ElementTable
 from .errors import EditError
-from .jit import jit_parallel
+from .jit import jit_parallel, jit_step_parallel
 from .kernels import agents as agent_kernel
 from .kernels import margolus
 from .partition import _keeps
@@ -30,7 +30,7 @@ from .rules import TILE
 from .simulation import Simulation
 
 
-@jit_parallel
+@jit_step_parallel
 def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dirty,
                use_stable, counts, paths, ints, carried, tool, free, solid, wall, agent_id, cos,
                sin, consumes, produces, consumed, produced, view_k, view_wall, views) -> None:

@@ -124,6 +124,8 @@ _CACHE = CACHE_DIR is not None
 
 import numba  # noqa: E402
 from numba.core import errors, types  # noqa: E402
+from numba.core import config as numba_config  # noqa: E402
+from numba.core.compiler_lock import global_compiler_lock  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
 
 
@@ -146,14 +148,35 @@ class _PlainArguments(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
-def _njit(**options):
+class _AtLevel(_PlainArguments):
+    """A :class:`_PlainArguments` whose compiles run LLVM's optimisation passes at
+    ``llvm_opt`` instead of numba's level (NUMBA_OPT, 3 unless set). numba reads its level each
+    time it builds a pass manager, so the level is set for this function's compiles alone,
+    under numba's compiler lock (its callees compiled meanwhile get the same level)."""
+
+    llvm_opt = 3
+
+    def compile(self, sig):
+        with global_compiler_lock:
+            before = numba_config.OPT
+            numba_config.OPT = numba_config._OptLevel(self.llvm_opt)
+            try:
+                return super().compile(sig)
+            finally:
+                numba_config.OPT = before
+
+
+def _njit(llvm_opt: int | None = None, **options):
     """numba.njit with ``options``, cached where the cache folder is writable, through
-    :class:`_PlainArguments`."""
+    :class:`_PlainArguments` (:class:`_AtLevel` with ``llvm_opt``)."""
     options = {"nopython": True, "boundscheck": None, "nogil": True, "error_model": "numpy",
                **options}
+    kind = _PlainArguments
+    if llvm_opt is not None:
+        kind = type(f"_AtLevel{llvm_opt}", (_AtLevel,), {"llvm_opt": llvm_opt})
 
     def decorate(function):
-        dispatcher = _PlainArguments(py_func=function, locals={}, targetoptions=options)
+        dispatcher = kind(py_func=function, locals={}, targetoptions=options)
         if _CACHE:
             dispatcher.enable_caching()
         return dispatcher
@@ -164,6 +187,15 @@ def _njit(**options):
 jit = _njit()
 #: Decorator preset for the one parallel entry point of each kernel family.
 jit_parallel = _njit(parallel=True)
+#: LLVM's optimisation level for the automaton's step kernels (numba's is 3). Alternated runs
+#: on two cores: the step kernel compiled in 9.5 s at 1 against 13.5-14 s at 3, and a storm
+#: step ran 5-10 % faster (its branches gain nothing from O3's extra passes); the camera, whose
+#: compile hardly changes with the level, ran 5-30 % slower below 3 and keeps it.
+STEP_OPT = 1
+#: Decorator preset for the step kernels (:data:`STEP_OPT`).
+jit_step = _njit(llvm_opt=STEP_OPT)
+#: And for the batch's step of many worlds (parallel over the worlds).
+jit_step_parallel = _njit(llvm_opt=STEP_OPT, parallel=True)
 #: Small helpers inlined into their callers, by LLVM (see the module's doc). They take no
 #: reference counts (``_nrt=False``), so they must not allocate: no arrays, lists or strings.
 jit_inline = _njit(forceinline=True, _nrt=False)

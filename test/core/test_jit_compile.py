@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 import pytest
+from numba.core import config as numba_config
+from numba.extending import intrinsic
 
 from cellworld_ros.core import load_element_table
 from cellworld_ros.core import jit as presets
@@ -52,6 +54,36 @@ def test_a_helper_called_with_constants_compiles_once():
 
 def test_a_helper_that_needs_the_constant_still_gets_it():
     assert _mixed_tuple(2) == 3.5
+
+
+_levels_seen = []
+
+
+@intrinsic
+def _record_level(typingctx, x):
+    """The identity, noting numba's optimisation level when a caller is compiled."""
+    _levels_seen.append(int(numba_config.OPT))
+
+    def codegen(context, builder, signature, args):
+        return args[0]
+    return x(x), codegen
+
+
+def test_a_step_kernel_compiles_at_its_own_level_and_leaves_numbas_as_it_was():
+    at_level = type("_AtTestLevel", (presets._AtLevel,), {"llvm_opt": presets.STEP_OPT})
+    before = numba_config.OPT
+
+    def twice(x):
+        return _record_level(x) * 2
+
+    kernel = at_level(py_func=twice, locals={}, targetoptions={"nopython": True})
+    assert presets.STEP_OPT != int(before)  # else the test could not tell the two apart
+    assert kernel(21) == 42
+    assert _levels_seen == [presets.STEP_OPT]
+    assert numba_config.OPT is before
+    plain = presets._PlainArguments(py_func=twice, locals={}, targetoptions={"nopython": True})
+    assert plain(1.5) == 3.0  # another type: the intrinsic is typed (and noted) again
+    assert _levels_seen == [presets.STEP_OPT, int(before)]
 
 
 #: Starts the workers on an empty cache, prints their process ids and ends at once (os._exit:

@@ -24,7 +24,7 @@ import numpy as np
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from ..jit import jit
+from ..jit import jit, jit_step
 
 #: Fixed-point unit: one cell of progress, one full turn of yaw.
 ONE = 65536
@@ -443,7 +443,7 @@ def _turn(grid, ints, carried, tool, a, free, solid, wall, agent_id, stable, til
         _shift_body(grid, agent_id, stable, tile, row, 0, 0, -1)
 
 
-@jit
+@jit_step
 def step_agents(grid, ints, carried, tool, free, solid, wall: int, agent_id: int, stable,
                 tile: int, cos, sin) -> None:
     """Every agent's turn of one step, in row (name) order."""

@@ -56,7 +56,7 @@ import numpy as np
 
 from .. import rules
 from ..elements import ElementTable
-from ..jit import jit, jit_inline, max_threads
+from ..jit import jit, jit_inline, jit_step, max_threads
 from ..rng import keyed_bits
 from .words import (fetch_add, load_acquire, load_word, prefetch, store_release,
                     store_word)
@@ -750,7 +750,7 @@ def _share(worker, workers):
 SHARE_STRIDE = 8
 
 
-@jit
+@jit_step
 def step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, worker,
                 workers, taken) -> None:
     """Worker ``worker`` of ``workers`` of one step (:func:`step_world`): its own share of the
@@ -802,7 +802,7 @@ def _hand_out(cue, taken) -> None:
     store_release(cue, _HANDED, cue[_HANDED] + 1)
 
 
-@jit
+@jit_step
 def _serve(grid, tables, stable, dirty, counts, paths, taken, cue, binding, worker, seen, reads,
            ended) -> int:
     """A worker's share of the steps handed out on ``cue``, with the GIL released. ``seen``: how
