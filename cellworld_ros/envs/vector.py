@@ -236,7 +236,7 @@ class CellworldVectorEnv(VectorEnv):
         obs, first = self._obs, self._first
         world = first.sim.world  # every world of the batch: one shape, origin, voxel size
         if self._renderer is None:
-            self._renderer = BatchRenderer()
+            self._renderer = BatchRenderer(parallel_loop=True)  # after the batch's step
             h, w = first.camera.height, first.camera.width
             self._frames = {"rgb": np.empty((self.num_envs, h, w, 3), np.uint8),
                             "depth": np.empty((self.num_envs, h, w), np.float32),

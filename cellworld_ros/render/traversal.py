@@ -24,8 +24,9 @@ Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TIL
 tile's frustum (a box of directions holding all its rays) is first marched through the same
 cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
 the frustum stopped, in an air cell, and finds the same hit it would have found from the
-start. Bands of tiles are handed to the threads in bit-reversed order, so that each thread's
-share mixes sky (cheap) with ground (dear).
+start. The threads take bands of tiles one at a time from a counter (``core/shares.py``: no
+numba parallel loop, which cost seconds of cold compile), in bit-reversed order, so that the
+last bands left are as cheap as any (sky and ground mixed).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
 that its optical z component is one metre, so the parameter of a hit is its depth in metres.
@@ -38,7 +39,8 @@ import math
 import numpy as np
 from numba import prange
 
-from ..core.jit import jit, jit_inline, jit_parallel
+from ..core.jit import jit, jit_inline, jit_parallel, threads
+from ..core.shares import new_counter, run_shares, take
 from .camera import Camera, Intrinsics
 from .scene import Frame, VoxelScene
 from .shading import BACKGROUND, LIGHT, SHADOW_OFFSET, shade_pixel, shade_table
@@ -347,15 +349,18 @@ def _tile_start(coarse, shift, box, p, c, e):
     return safe
 
 
-@jit_parallel
+@jit
 def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy, light,
-            colors, table, background, rgbs, depths, labelss) -> None:
+            colors, table, background, rgbs, depths, labelss, counter) -> None:
     """The bands of tiles ``jobs[n]`` = (world b, band) of the worlds' frames (all arrays
     stacked on a first axis of B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world
-    metres to cells), shared out over the threads in equal runs of jobs. (One body, no helper
-    per band: a helper is one more function to compile cold.)"""
+    metres to cells), each taken from ``counter`` (:func:`run_shares`: on several threads at
+    once). (One body, no helper per band: a helper is one more function to compile cold.)"""
     h, w = depths.shape[1], depths.shape[2]
-    for job in prange(jobs.shape[0]):
+    while True:
+        job = take(counter)
+        if job >= jobs.shape[0]:
+            return
         b = jobs[job, 0]
         cells, field, box, cam, rot = flats[b], coarse[b], boxes[b], cams[b], rots[b]
         rgb, depth, labels, shadow = rgbs[b], depths[b], labelss[b], shadows[b]
@@ -391,6 +396,18 @@ def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, c
                         lit = _lit(cells, ny, nz, field, shift, box, shadow, i, j, k, normal,
                                    light)
                     shade_pixel(rgb, v, u, e, normal, lit, colors, table, background)
+
+
+@jit_parallel
+def _render_on_loop(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy,
+                    light, colors, table, background, rgbs, depths, labelss, counter,
+                    shares) -> None:
+    """:func:`_render` on ``shares`` threads of numba's parallel loop: for a caller whose own
+    step is a parallel loop (its threads spin a while after it, on the cores a pool thread of
+    :func:`run_shares` would need). Compiled only where used: the loop costs seconds cold."""
+    for _ in prange(shares):
+        _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy, light,
+                colors, table, background, rgbs, depths, labelss, counter)
 
 
 #: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
@@ -489,11 +506,17 @@ class BatchRenderer:
     box of matter, shadow bytes) and, for small worlds, a copy of the grid and the last frame:
     a world whose grid did not change keeps its derived data, and one whose camera did not move
     either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
-    bit for bit. Like the renderers, for one thread."""
+    bit for bit. Like the renderers, for one thread.
+
+    ``parallel_loop``: share a frame's work out on numba's parallel loop instead of a pool of
+    threads (:mod:`~cellworld_ros.core.shares`), for a caller that steps its worlds with one
+    (the batch's step): the loop's threads spin for a while after each loop, and a pool
+    thread then finds no free core."""
 
     name = "traversal"
 
-    def __init__(self) -> None:
+    def __init__(self, parallel_loop: bool = False) -> None:
+        self.parallel_loop = parallel_loop
         self._table = shade_table()
         self._rows = np.zeros(0, np.int64)
         self._last_jobs: tuple[tuple[bytes, int], np.ndarray] | None = None
@@ -590,9 +613,15 @@ class BatchRenderer:
         worlds = np.flatnonzero(todo)
         if worlds.size:
             jobs = self._jobs(worlds, -(-k.height // TILE))
-            _render(flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
-                    self._boxes, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy, LIGHT, colors,
-                    self._table, BACKGROUND, *out)
+            # on numba's thread count of the calling thread, as a parallel kernel would be
+            shares = min(threads(), jobs.shape[0])
+            args = (flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
+                    self._boxes, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy, LIGHT,
+                    colors, self._table, BACKGROUND, *out, new_counter())
+            if self.parallel_loop and shares > 1:
+                _render_on_loop(*args, shares)
+            else:
+                run_shares(_render, shares, *args)
         if not self._compare:
             return out
         # the kept frames stay the renderer's: the caller gets its own copy

@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from cellworld_ros.core.jit import max_threads, set_threads
+
 from cellworld_ros.core.agents import new_row
 from cellworld_ros.render.camera import Camera, Intrinsics, Pose, quaternion_from_rotation
 from cellworld_ros.render.mount import (_LEVEL_OPTICAL, base_link, default_offset, mounted_pose,
@@ -82,7 +84,20 @@ def test_a_grid_changed_in_place_under_a_new_version_is_rendered_anew(table):
     assert_same(want, frame.rgb, frame.depth, frame.labels, "after the lid")
 
 
-def test_the_batch_renders_every_world_as_its_own_renderer_would(table):
+@pytest.mark.parametrize("threads, parallel_loop", [(1, False), (2, False), (2, True)],
+                         ids=["one thread", "two, a pool", "two, numba's loop"])
+def test_the_batch_renders_every_world_as_its_own_renderer_would(table, threads,
+                                                                 parallel_loop):
+    if threads > max_threads():
+        pytest.skip(f"needs {threads} threads")
+    try:
+        set_threads(threads)
+        _every_world_as_its_own(table, BatchRenderer(parallel_loop))
+    finally:
+        set_threads(max_threads())
+
+
+def _every_world_as_its_own(table, batch):
     ids = [e.id for e in table.elements if e.id and e.name != "agent"]
     grids = np.stack([sandbox(table), random_grid(SHAPE, table, 0.05, seed=3, ids=ids),
                       np.zeros(SHAPE, np.uint8), random_grid(SHAPE, table, 0.3, seed=4)])
@@ -95,7 +110,6 @@ def test_the_batch_renders_every_world_as_its_own_renderer_would(table):
         return Pose.looking_at(p, np.asarray(ORIGIN) + size * rng.random(3))
 
     poses = [pose() for _ in grids]
-    batch = BatchRenderer()
     for round_ in range(4):
         if round_ == 1:
             grids[1, 5:9, 5:9, 3:6] = table.id_of("lava")  # one world changes

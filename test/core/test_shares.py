@@ -1,0 +1,76 @@
+"""core.shares: a kernel run on several threads at once, each item of work taken once, and
+nothing still running once run_shares has returned or raised."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from cellworld_ros.core import shares
+from cellworld_ros.core.jit import jit, max_threads
+
+pytestmark = pytest.mark.skipif(max_threads() < 2, reason="needs two threads")
+
+
+@jit
+def _count_items(counter, seen, items):
+    while True:
+        item = shares.take(counter)
+        if item >= items:
+            return
+        seen[item] += 1
+
+
+def test_every_item_is_taken_exactly_once():
+    for _ in range(20):
+        seen = np.zeros(5000, np.int64)
+        shares.run_shares(_count_items, 2, shares.new_counter(), seen, seen.size)
+        assert (seen == 1).all()
+
+
+def test_the_calls_run_side_by_side():
+    # each call waits at a barrier for the other: run one after the other, it would time out
+    meet = threading.Barrier(2, timeout=10)
+    threads = set()
+
+    def kernel():
+        threads.add(threading.get_ident())
+        meet.wait()
+
+    shares.run_shares(kernel, 2)
+    assert len(threads) == 2
+
+
+def test_a_helper_error_is_raised_once_every_call_has_ended():
+    ended = []
+
+    def kernel():
+        if threading.current_thread() is not threading.main_thread():
+            raise ValueError("a helper's share failed")
+        time.sleep(0.2)  # the helper fails first; the calling thread's share still runs
+        ended.append(True)
+
+    with pytest.raises(ValueError, match="helper's share"):
+        shares.run_shares(kernel, 2)
+    assert ended == [True]
+
+
+def test_the_calling_threads_error_waits_for_the_helper():
+    ended = []
+
+    def kernel():
+        if threading.current_thread() is threading.main_thread():
+            raise KeyboardInterrupt  # as Ctrl-C inside the caller's share
+        time.sleep(0.2)
+        ended.append(True)
+
+    with pytest.raises(KeyboardInterrupt):
+        shares.run_shares(kernel, 2)
+    assert ended == [True], "run_shares raised while a helper still ran"
+
+
+def test_one_share_runs_on_the_calling_thread():
+    where = []
+    shares.run_shares(lambda: where.append(threading.get_ident()), 1)
+    assert where == [threading.get_ident()]
