@@ -34,6 +34,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from .ros.middleware import node_profile_for_this_process
 from .ros.paths import share_dir
 
 ROOT = share_dir()  # the checkout (or share/cellworld_ros of an install): config/ is there
@@ -151,7 +152,9 @@ class Client:
         # without rclpy's handlers, Ctrl-C is Python's KeyboardInterrupt and SIGTERM the caller's
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.ALL
                    if signal_handlers else SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self.context, start_parameter_services=False)
+        with node_profile_for_this_process():  # the node's transports: found at once
+            self.node = rclpy.create_node(name, context=self.context,
+                                          start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = False

@@ -7,7 +7,8 @@ import os
 import stat
 import tempfile
 import xml.etree.ElementTree as ElementTree
-from collections.abc import MutableMapping
+from collections.abc import Iterator, MutableMapping
+from contextlib import contextmanager
 from pathlib import Path
 
 from .paths import config_dir
@@ -115,3 +116,33 @@ def use_node_profile(environ: MutableMapping[str, str] = os.environ) -> None:
         profile = localhost_profile(profile)
     environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
     environ.setdefault("RMW_FASTRTPS_USE_QOS_FROM_XML", "1")
+
+
+@contextmanager
+def node_profile_for_this_process() -> Iterator[None]:
+    """Within the block, the node's profile file (:func:`use_node_profile`) but rmw_fastrtps'
+    own QoS for the endpoints (with the profile's, nine of the ROS tests' service calls went
+    unanswered); the environment as it was after it. For a client of the node (this
+    package's own, the ``cellworld`` commands), whose first Fast DDS participant, made within
+    the block, reads the profile once for the whole process, while the processes it starts
+    later get the environment they would have had.
+
+    The same transports on both sides find each other at once: a subscriber on rmw_fastrtps'
+    own settings, up less than a second before the node, matched its writers in about half
+    the starts only at its own next periodic announcement, 3 s after it started (warm starts
+    to the first ~/points took 3.6-3.7 s, against 1.2-1.5 s with the node's profile on both
+    sides)."""
+    names = (*_PROFILE_VARIABLES, "RMW_FASTRTPS_USE_QOS_FROM_XML")
+    before = {name: os.environ.get(name) for name in names}
+    try:
+        use_node_profile()
+        if before["RMW_FASTRTPS_USE_QOS_FROM_XML"] is None:
+            os.environ.pop("RMW_FASTRTPS_USE_QOS_FROM_XML", None)
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+

@@ -104,3 +104,22 @@ def test_a_subscriber_with_udp_alone_gets_the_cloud_on_this_host(tmp_path, priva
                              env={**local, "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)})
     assert out.returncode == 0, out.stderr[-2000:]
     assert int(out.stdout.split()[-1]) > 0
+
+
+@pytest.mark.parametrize("named", [None, "/somewhere/own_profile.xml"])
+def test_a_client_process_takes_the_node_profile_and_leaves_the_environment_as_it_was(
+        monkeypatch, private, named):
+    # the package's own clients speak through the node's transports (found at once), and the
+    # processes they start later (a node) get the environment they would have had
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
+                 "RMW_FASTRTPS_USE_QOS_FROM_XML"):
+        monkeypatch.delenv(name, raising=False)
+    if named:
+        monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", named)
+    with middleware.node_profile_for_this_process():
+        inside = Path(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
+        assert inside == Path(named) if named else inside.parent == private
+        assert "RMW_FASTRTPS_USE_QOS_FROM_XML" not in os.environ  # rmw's QoS for its endpoints
+    assert os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") == named
+    assert "RMW_FASTRTPS_USE_QOS_FROM_XML" not in os.environ
