@@ -189,8 +189,9 @@ jit = _njit()
 jit_parallel = _njit(parallel=True)
 #: LLVM's optimisation level for the automaton's step kernels (numba's is 3). Alternated runs
 #: on two cores: the step kernel compiled in 9.5 s at 1 against 13.5-14 s at 3, and a storm
-#: step ran 5-10 % faster (its branches gain nothing from O3's extra passes); the camera, whose
-#: compile hardly changes with the level, ran 5-30 % slower below 3 and keeps it.
+#: step ran as fast or a few per cent faster (its branches gain nothing from O3's extra
+#: passes); the camera, whose compile hardly changes with the level, ran 5-30 % slower below 3
+#: and keeps it. (The target machine, made when the first dispatcher is, keeps numba's level.)
 STEP_OPT = 1
 #: Decorator preset for the step kernels (:data:`STEP_OPT`).
 jit_step = _njit(llvm_opt=STEP_OPT)

@@ -14,19 +14,33 @@ pytestmark = pytest.mark.skipif(max_threads() < 2, reason="needs two threads")
 
 
 @jit
-def _count_items(counter, seen, items):
+def _count_items(counter, seen, owner, me, work):
+    """Take items until none is left; each costs about ``work`` multiply-adds."""
     while True:
         item = shares.take(counter)
-        if item >= items:
+        if item >= seen.size:
             return
+        x = item
+        for _ in range(work):
+            x = (x * 6364136223846793005 + 1442695040888963407) & 0xFFFF
         seen[item] += 1
+        owner[item] = (me << 20) | x  # x kept: the work is not optimised away
 
 
-def test_every_item_is_taken_exactly_once():
-    for _ in range(20):
-        seen = np.zeros(5000, np.int64)
-        shares.run_shares(_count_items, 2, shares.new_counter(), seen, seen.size)
+def test_every_item_is_taken_exactly_once_by_one_of_the_threads():
+    # items of a few microseconds, tens of milliseconds in all: the pool's thread has started
+    # well before the end, so both take items, and an item taken twice or not at all shows
+    for _ in range(5):
+        seen, owner = np.zeros(10_000, np.int64), np.zeros(10_000, np.int64)
+        counter = shares.new_counter()
+
+        def kernel():
+            me = 1 if threading.current_thread() is threading.main_thread() else 2
+            _count_items(counter, seen, owner, me, 2000)
+
+        shares.run_shares(kernel, 2)
         assert (seen == 1).all()
+        assert set(np.unique(owner >> 20)) == {1, 2}, "one thread took every item"
 
 
 def test_the_calls_run_side_by_side():
@@ -42,7 +56,7 @@ def test_the_calls_run_side_by_side():
     assert len(threads) == 2
 
 
-def test_a_helper_error_is_raised_once_every_call_has_ended():
+def test_a_helpers_error_reaches_the_caller():
     ended = []
 
     def kernel():

@@ -91,13 +91,13 @@ def test_the_batch_renders_every_world_as_its_own_renderer_would(table, threads,
     if threads > max_threads():
         pytest.skip(f"needs {threads} threads")
     try:
-        set_threads(threads)
-        _every_world_as_its_own(table, BatchRenderer(parallel_loop))
+        _every_world_as_its_own(table, BatchRenderer(parallel_loop), threads)
     finally:
         set_threads(max_threads())
 
 
-def _every_world_as_its_own(table, batch):
+def _every_world_as_its_own(table, batch, threads):
+    """The batch on ``threads`` against each world's frame on one thread."""
     ids = [e.id for e in table.elements if e.id and e.name != "agent"]
     grids = np.stack([sandbox(table), random_grid(SHAPE, table, 0.05, seed=3, ids=ids),
                       np.zeros(SHAPE, np.uint8), random_grid(SHAPE, table, 0.3, seed=4)])
@@ -121,8 +121,10 @@ def _every_world_as_its_own(table, batch):
         rotations = np.array([p.rotation() for p in poses])
         out = (np.zeros((4, 25, 33, 3), np.uint8), np.zeros((4, 25, 33), np.float32),
                np.zeros((4, 25, 33), np.uint8))
+        set_threads(threads)
         rgb, depth, labels = batch.render(grids, positions, rotations, intrinsics, ORIGIN, VOXEL,
                                           table.colors, *out)
+        set_threads(1)  # the single frames on one thread: no share of theirs on another
         assert rgb is out[0] and depth is out[1] and labels is out[2]
         for b, p in enumerate(poses):
             want = fresh_frame(grids[b], table, Camera(intrinsics, p))
