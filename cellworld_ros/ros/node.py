@@ -44,7 +44,7 @@ from .agents import AgentPorts, spec_from_values
 from .allocator import keep_large_buffers
 from .brush import Brush
 from .faults import STEPPING, Faults
-from ..tools.precompile import CAMERA, CLOUD, STATE_HASH
+from ..tools.precompile import CAMERA, CLOUD, STATE_HASH, kill_workers
 from .kernel_loader import KernelLoader
 from .middleware import use_node_profile
 from .outputs import Outputs
@@ -602,7 +602,9 @@ STOP_DEADLINE_S = 1.0
 
 
 def _exit_now(code: int) -> None:
-    """End the process with ``code`` at once: output flushed, no interpreter teardown."""
+    """End the process with ``code`` at once: compile workers killed, output flushed, no
+    interpreter teardown."""
+    kill_workers()  # a stop before the node's own shutdown got to them (a start's first parts)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -25,6 +25,7 @@ import subprocess
 import sys
 import threading
 import time
+import weakref
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -134,6 +135,7 @@ class Workers:
         self.seconds: dict[str, float] = {}
         self._changed = threading.Condition()
         self._processes: list[subprocess.Popen] = []
+        _STARTED.add(self)
         for names in WORKERS:
             command = [sys.executable, "-m", "cellworld_ros.tools.precompile", "--worker",
                        *(["--lower-after-stepping"] if lower_after_stepping else []), *names]
@@ -174,6 +176,23 @@ class Workers:
                 process.wait(timeout=1.0)
             except subprocess.TimeoutExpired:
                 pass
+
+
+#: Every Workers this process started (for :func:`kill_workers`).
+_STARTED: weakref.WeakSet[Workers] = weakref.WeakSet()
+
+
+def kill_workers() -> None:
+    """Kill every worker process this process started that still runs, without waiting: for
+    a process that ends at once (``os._exit`` skips the orderly :meth:`Workers.stop`), so that
+    no worker goes on compiling for a parent that is gone."""
+    for workers in list(_STARTED):
+        for process in workers._processes:
+            if process.poll() is None:
+                try:
+                    process.kill()
+                except OSError:
+                    pass
 
 
 def _read_only(table: ElementTable) -> list[str]:
@@ -249,6 +268,15 @@ def _exit_when_orphaned(parent: int) -> None:
     os._exit(1)
 
 
+def _report(line: str) -> None:
+    """A line to the parent; where the parent is gone (its end of the pipe closed), end
+    quietly: nobody waits for the rest, and a traceback would land on the user's terminal."""
+    try:
+        print(line, flush=True)
+    except (BrokenPipeError, OSError):
+        os._exit(1)
+
+
 def _worker(args: list[str]) -> int:
     """A worker process: the parts named in ``args``, in order, on the probe and table that
     the parent pickled to stdin; a line on stdout as each is in the cache."""
@@ -266,7 +294,7 @@ def _worker(args: list[str]) -> int:
         except Exception as exc:  # noqa: BLE001 - the parent runs the part again and reports it
             print(f"cellworld_ros: compiling {name} failed: {type(exc).__name__}: {exc}",
                   file=sys.stderr, flush=True)
-        print(f"{_DONE}{name}\t{time.perf_counter() - start:.2f}", flush=True)
+        _report(f"{_DONE}{name}\t{time.perf_counter() - start:.2f}")
         if lower and name in STEPPING:
             try:
                 os.setpriority(os.PRIO_PROCESS, 0, min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10))

@@ -4,6 +4,7 @@ parts of a start compile in worker processes that end when their parent does; a 
 every part starts no workers."""
 
 import os
+import pickle
 import subprocess
 import sys
 import time
@@ -164,3 +165,21 @@ def test_a_failed_part_leaves_no_mark(monkeypatch, tmp_path, table):
                                                                  table)]
     assert errors[0] is None and isinstance(errors[1], RuntimeError)
     assert not precompile._complete_mark().exists()
+
+
+def test_a_worker_whose_parent_stopped_listening_ends_without_a_traceback(tmp_path, table):
+    # a node that ends at once (a stop before it is ready) closes its end of the workers'
+    # pipes: a worker that then reports a part must end quietly, not print a BrokenPipeError
+    # on the user's terminal
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    probe = np.zeros((4, 4, 4), np.uint8)
+    payload = pickle.dumps((probe, table, precompile._read_only(table), os.getpid()))
+    worker = subprocess.Popen([sys.executable, "-m", "cellworld_ros.tools.precompile",
+                               "--worker", "voxel grid"], env=env, stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    worker.stdin.write(payload)
+    worker.stdin.close()
+    worker.stdout.close()  # nobody reads its report
+    err = worker.stderr.read().decode()
+    worker.wait(timeout=120)
+    assert "Traceback" not in err, err
