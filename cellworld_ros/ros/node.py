@@ -735,6 +735,9 @@ def main(args=None) -> int:
             _exit_now(code)
         if node is not None:
             node.destroy_node()
+        # a stop that broke the node's construction off (its entities refused once the
+        # context is down) leaves the workers it started to nobody
+        kill_workers()
         rclpy.try_shutdown()
     return code
 
