@@ -16,30 +16,38 @@ import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor, wait
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from .jit import jit_inline, max_threads
 from .kernels.words import fetch_add
 
-_pool: ThreadPoolExecutor | None = None
-_pool_made = threading.Lock()
+T = TypeVar("T")
 
 
-def _the_pool() -> ThreadPoolExecutor:
-    global _pool
-    with _pool_made:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(max(1, max_threads() - 1), "cellworld_share")
-        return _pool
+class PerProcess(Generic[T]):
+    """One ``make()`` per process, made at its first :meth:`get` (under a lock) and forgotten
+    in a forked child, which has none of its parent's threads: for what holds threads (this
+    module's pool, the step's crew)."""
+
+    def __init__(self, make: Callable[[], T]) -> None:
+        self._make = make
+        self._forget()
+        os.register_at_fork(after_in_child=self._forget)
+
+    def _forget(self) -> None:
+        self.made: T | None = None  # (None until the first get)
+        self._lock = threading.Lock()
+
+    def get(self) -> T:
+        with self._lock:
+            if self.made is None:
+                self.made = self._make()
+            return self.made
 
 
-def _forget_pool() -> None:
-    global _pool, _pool_made
-    _pool, _pool_made = None, threading.Lock()  # a forked child has none of its parent's threads
-
-
-os.register_at_fork(after_in_child=_forget_pool)
+_pool = PerProcess(lambda: ThreadPoolExecutor(max(1, max_threads() - 1), "cellworld_share"))
 
 
 def new_counter() -> np.ndarray:
@@ -63,7 +71,7 @@ def run_shares(kernel: Callable[..., None], shares: int, *args) -> None:
     if shares == 1:
         kernel(*args)
         return
-    pool = _the_pool()
+    pool = _pool.get()
     futures: list[Future] = []
     failure: BaseException | None = None
     try:

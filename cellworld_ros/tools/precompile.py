@@ -166,11 +166,19 @@ class Workers:
         with self._changed:
             self._changed.wait_for(lambda: name in self._ended)
 
-    def stop(self) -> None:
-        """Kill the workers that still run (what they finished stays in the cache)."""
+    def kill(self) -> None:
+        """Kill the workers that still run, without waiting for them to end (what they
+        finished stays in the cache)."""
         for process in self._processes:
             if process.poll() is None:
-                process.kill()
+                try:
+                    process.kill()
+                except OSError:
+                    pass
+
+    def stop(self) -> None:
+        """:meth:`kill`, then wait a little for the workers to end."""
+        self.kill()
         for process in self._processes:
             try:
                 process.wait(timeout=1.0)
@@ -187,12 +195,7 @@ def kill_workers() -> None:
     a process that ends at once (``os._exit`` skips the orderly :meth:`Workers.stop`), so that
     no worker goes on compiling for a parent that is gone."""
     for workers in list(_STARTED):
-        for process in workers._processes:
-            if process.poll() is None:
-                try:
-                    process.kill()
-                except OSError:
-                    pass
+        workers.kill()
 
 
 def _read_only(table: ElementTable) -> list[str]:

@@ -71,7 +71,8 @@ def test_helpers_that_fell_asleep_between_steps_still_join(table, grids):
     expected = _one_thread(grids[0], table, 40, seed=3)
     got = _in_time(lambda: _hashes(make_sim(grids[0], table, seed=3), 40, pause_s=0.003))
     assert got == expected
-    assert margolus._crew is not None and margolus._crew._threads, "no helper ever stepped"
+    crew = margolus._crew.made
+    assert crew is not None and crew._threads, "no helper ever stepped"
 
 
 def test_helpers_that_fall_asleep_as_the_step_is_handed_out(table, grids, monkeypatch):
@@ -132,7 +133,7 @@ _WORKER_COUNTS = textwrap.dedent("""
         set_threads(1)
         sims[1].step()
         same = same and sims[0].state_hash() == sims[1].state_hash()
-    helpers = len(margolus._the_crew()._threads)
+    helpers = len(margolus._crew.get()._threads)
     print(same, helpers)
 """)
 

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import os
 import threading
 import time
 
@@ -58,6 +57,7 @@ from .. import rules
 from ..elements import ElementTable
 from ..jit import jit, jit_inline, jit_step, max_threads
 from ..rng import keyed_bits
+from ..shares import PerProcess
 from .words import (fetch_add, load_acquire, load_word, prefetch, store_release,
                     store_word)
 from ..rules import (NOTHING, PERM_CODES, PERM_SHIFT, REACT, SCATTER_SHIFT, TILE,
@@ -855,16 +855,15 @@ class StepCrew:
         self._asleep = 0  # helpers waiting on _changed
 
     def step(self, grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
-             workers: int) -> None:
+             workers: int) -> bool:
         """:func:`step_world` with ``workers`` (fewer where no more threads start); the caller
-        holds :attr:`busy`. Once the step is handed out it returns, or raises (an interrupt
-        included), only after every helper's share has ended."""
+        holds :attr:`busy`. False, stepping nothing, where no helper is left to take a share
+        (the caller steps alone). Once the step is handed out it returns, or raises (an
+        interrupt included), only after every helper's share has ended."""
         self._staff(min(workers, self.size + 1) - 1)
         workers = len(self._threads) + 1
         if workers == 1 or self.broken:
-            step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0,
-                        1, new_taken())
-            return
+            return False
         arrays = (grid, tables, stable, dirty, counts, paths)
         if len(self._arrays) != len(arrays) + 1 or any(
                 a is not b for a, b in zip(arrays, self._arrays)):
@@ -888,6 +887,7 @@ class StepCrew:
             # where an interrupt came while the step was handed out
             if int(cue[_HANDED]) > seen:
                 self._await(ended)
+        return True
 
     def _await(self, ended: int) -> None:
         """Until the helpers have counted ``ended`` shares (an interrupt meanwhile is raised
@@ -951,24 +951,7 @@ class StepCrew:
             seen = _serve(*arrays, self._cue, binding, worker, seen, SPIN_READS, 0)
 
 
-_crew: StepCrew | None = None
-_crew_made = threading.Lock()
-
-
-def _the_crew() -> StepCrew:
-    global _crew
-    with _crew_made:
-        if _crew is None:
-            _crew = StepCrew(max_threads() - 1)
-        return _crew
-
-
-def _forget_crew() -> None:
-    global _crew, _crew_made
-    _crew, _crew_made = None, threading.Lock()  # a forked child has none of its parent's threads
-
-
-os.register_at_fork(after_in_child=_forget_crew)
+_crew = PerProcess(lambda: StepCrew(max_threads() - 1))
 
 
 def new_taken(workers: int = 1) -> np.ndarray:
@@ -994,12 +977,12 @@ def step_world(grid: np.ndarray, offsets: tuple[int, int, int], key: np.uint64,
     step are independent, and the counts are kept per group. A caller that finds the crew busy
     (another thread's step) steps alone."""
     if workers > 1:
-        crew = _the_crew()
+        crew = _crew.get()
         if not crew.broken and crew.busy.acquire(blocking=False):
             try:
-                crew.step(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths,
-                          workers)
-                return
+                if crew.step(grid, offsets, key, tables, stable, dirty, use_stable, counts,
+                             paths, workers):
+                    return
             finally:
                 crew.busy.release()
     step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, paths, 0, 1,
