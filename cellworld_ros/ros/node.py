@@ -718,8 +718,12 @@ def main(args=None) -> int:
         node.get_logger().info(f"ready in {time.perf_counter() - started:.2f} s")
         _spin(node)
     except (ConfigError, DataNotFoundError) as exc:
-        print(f"cellworld_node: bad configuration: {exc}", file=sys.stderr)
-        code = deadline.code = 2
+        # A stop while the node makes its entities: rclpy refuses what comes after the
+        # context went down, and a parameter's declaration reports that as its value's error
+        # (it publishes a parameter event). That is the stop, not a bad configuration.
+        if rclpy.ok():
+            print(f"cellworld_node: bad configuration: {exc}", file=sys.stderr)
+            code = deadline.code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:

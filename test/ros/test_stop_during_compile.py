@@ -131,3 +131,26 @@ def test_a_stop_before_the_node_is_ready_ends_it_and_its_workers(tmp_path, sig):
     assert not [p for p in workers if _alive(p)], "a worker went on after the node ended"
     time.sleep(3.0)  # a worker's first part would have ended by now
     assert "Traceback" not in log.read_text(), log.read_text()
+
+
+STOPPED_WHILE_BUILT = Path(__file__).with_name("stopped_while_built_node.py")
+
+
+@pytest.mark.parametrize(("moment", "sig"), [
+    ("parameters", "SIGINT"), ("cameras", "SIGINT"), ("cameras", "SIGTERM"),
+    ("agents", "SIGINT"), ("live_view", "SIGINT"), ("kernel_wait", "SIGTERM")])
+def test_a_stop_at_any_step_of_the_nodes_construction_is_a_stop(moment, sig):
+    # A stop while the node makes its entities: what it makes after the context went down is
+    # refused (a parameter's declaration publishes a parameter event, and rclpy raises). That
+    # is the stop, not a bad configuration: exit 0, no error printed. (On 2 cores a SIGINT
+    # just after the compile workers started came during the cameras' declaration: exit 2,
+    # "bad configuration".)
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, str(STOPPED_WHILE_BUILT), moment, sig, "--ros-args",
+                           "-p", "live_view_port:=0"], capture_output=True, text=True,
+                          timeout=60)
+    took = time.perf_counter() - start
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, f"exit {done.returncode}:\n{out}"
+    assert "Traceback" not in out and "bad configuration" not in out, out
+    assert took < 30, f"took {took:.1f} s"
