@@ -1,14 +1,16 @@
 """The default renderer: an Amanatides-Woo voxel traversal straight on the grid (numba).
 
-Each pixel's ray is clipped to the box of the blocks that hold matter (outside it there is only
-air) and walks the cells it crosses, one face at a time, until it meets a non-vacuum cell. Rays
+Each pixel's ray is clipped to the box of the cells that hold matter (outside it there is only
+air: a camera on the ground sees the sky through the few cells above the highest matter, not
+through the rest of a block) and walks the cells it crosses, one face at a time, until it meets
+a non-vacuum cell. Rays
 cross air fast through a coarse grid of ``2**COARSE_SHIFT`` cubes of cells holding each block's
 Chebyshev distance to the nearest block with matter: from a block at distance d the ray jumps
 straight out of the cube of empty blocks of radius d - 1 around it (the cube cut to the box, so
 a ray that leaves the box during a jump is done). In a block with matter it walks cell by cell
 until it hits or leaves the block. A second walk, from the centre of the face hit toward the
 light, gives the face's shadow; it is remembered per face (a byte per cell) until the world
-changes. A change of the world costs one serial pass over the grid (the block occupancy) and
+changes. A change of the world costs one serial pass over the grid (the block occupancy and the box) and
 two over the blocks (the distances), nothing more.
 
 What a frame derives from the grid (the distances, the box of matter, the shadow bytes) is kept
@@ -51,15 +53,18 @@ MAX_SKIP = 15
 
 
 @jit
-def _skip_field(grid, shift, field) -> None:
+def _skip_field(grid, shift, field, box) -> None:
     """``field`` (one entry per block) := the capped Chebyshev distance in blocks to the nearest
-    block holding matter. One serial pass over the grid, then the two raster passes of the
+    block holding matter; ``box`` := the box of the cells holding matter (lo x y z, hi x y z;
+    all 0 where none does). One serial pass over the grid, then the two raster passes of the
     chessboard distance transform over the blocks (exact for this metric: every step to any of
     the 26 neighbours costs one)."""
     nx, ny, nz = grid.shape
     cx, cy, cz = field.shape
     far = MAX_SKIP + 1
     field[:] = far
+    ly, lz, hy, hz = ny, nz, -1, -1  # the box of matter's y- and z-sides, inclusive
+    first, last = cx, -1  # the first and the last block of x-slices holding matter
     slab = np.empty((ny, nz), np.uint8)  # the OR of one block's x-slices: a plain, fast loop
     for b in range(cx):
         slab[:] = 0
@@ -72,6 +77,18 @@ def _skip_field(grid, shift, field) -> None:
             for k in range(nz):
                 if slab[j, k] != 0:
                     field[b, c, k >> shift] = 0
+                    first, last = min(first, b), b
+                    ly, hy = min(ly, j), max(hy, j)
+                    lz, hz = min(lz, k), max(hz, k)
+    box[:] = 0
+    if last >= 0:  # the box's x-sides: the first and the last slice of those blocks with matter
+        lx = first << shift
+        while not grid[lx].any():
+            lx += 1
+        hx = min((last + 1) << shift, nx) - 1
+        while not grid[hx].any():
+            hx -= 1
+        box[0], box[1], box[2], box[3], box[4], box[5] = lx, ly, lz, hx + 1, hy + 1, hz + 1
     # forward: the 13 neighbours that come earlier in raster order; backward: the other 13
     for sweep in range(2):
         s = 1 - 2 * sweep
@@ -101,7 +118,7 @@ def skip_distances(grid: np.ndarray, shift: int = COARSE_SHIFT) -> np.ndarray:
     distance d may jump out of the cube of blocks of radius d - 1 around it: all air."""
     block = 1 << shift
     field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
-    _skip_field(grid, shift, field)
+    _skip_field(grid, shift, field, np.empty(6, np.int64))
     return field
 
 
@@ -217,7 +234,11 @@ def _cast(cells, ny, nz, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
             fresh = True
             continue
         # a block holding matter: walk its cells face by face until a hit or the ray leaves
-        # the block (its neighbour may be far from matter again: back to the jumps)
+        # the block or the box (the block's neighbour may be far from matter again: back to
+        # the jumps)
+        wlx, whx = max(bi << shift, lx0), min((bi + 1) << shift, hx0)
+        wly, why = max(bj << shift, ly0), min((bj + 1) << shift, hy0)
+        wlz, whz = max(bk << shift, lz0), min((bk + 1) << shift, hz0)
         if fresh:
             tmx = _next_boundary(i, sx, px, ix)
             tmy = _next_boundary(j, sy, py, iy)
@@ -232,19 +253,19 @@ def _cast(cells, ny, nz, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
                 t, i, normal = tmx, i + sx, -sx
                 n += sx * ny * nz
                 tmx += tdx
-                if (i >> shift) != bi or i >= hx0:
+                if i < wlx or i >= whx:
                     break
             elif tmy <= tmz:
                 t, j, normal = tmy, j + sy, -2 * sy
                 n += sy * nz
                 tmy += tdy
-                if (j >> shift) != bj or j >= hy0:
+                if j < wly or j >= why:
                     break
             else:
                 t, k, normal = tmz, k + sz, -3 * sz
                 n += sz
                 tmz += tdz
-                if (k >> shift) != bk or k >= hz0:
+                if k < wlz or k >= whz:
                     break
         if i < lx0 or i >= hx0 or j < ly0 or j >= hy0 or k < lz0 or k >= hz0:
             return math.inf, 0, 0, 0, 0, 0
@@ -429,7 +450,6 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed,
     few NumPy calls it replaces cost as much), and every helper or parallel loop would add
     to the renderer's cold compile."""
     cells = flat.shape[1]
-    nx, ny, nz = grids.shape[1], grids.shape[2], grids.shape[3]
     for b in range(grids.shape[0]):
         how = check[b]
         if (how == COMPARE and not compare) or not known[b]:
@@ -460,26 +480,7 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed,
                 copies[b, n] = flat[b, n]
         for n in range(shadows.shape[1]):
             shadows[b, n] = 0
-        field = coarse[b]
-        _skip_field(grids[b], shift, field)
-        # the box of the blocks holding matter (distance 0), empty (all 0) where none does
-        cx, cy, cz = field.shape
-        lx, ly, lz, hx, hy, hz = cx, cy, cz, -1, -1, -1
-        for i in range(cx):
-            for j in range(cy):
-                for k in range(cz):
-                    if field[i, j, k] == 0:
-                        lx, ly, lz = min(lx, i), min(ly, j), min(lz, k)
-                        hx, hy, hz = max(hx, i), max(hy, j), max(hz, k)
-        box = boxes[b]
-        if hx < 0:
-            for a in range(6):
-                box[a] = 0
-        else:
-            box[0], box[1], box[2] = lx << shift, ly << shift, lz << shift
-            box[3] = min((hx + 1) << shift, nx)
-            box[4] = min((hy + 1) << shift, ny)
-            box[5] = min((hz + 1) << shift, nz)
+        _skip_field(grids[b], shift, coarse[b], boxes[b])
 
 
 def spread_rows(h: int) -> np.ndarray:
