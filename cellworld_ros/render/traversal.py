@@ -13,7 +13,8 @@ light, gives the face's shadow; it is remembered per face (a byte per cell) unti
 changes. A change of the world costs one serial pass over the grid (the block occupancy and the box) and
 two over the blocks (the distances), nothing more.
 
-What a frame derives from the grid (the distances, the box of matter, the shadow bytes) is kept
+What a frame derives from the grid (the distances, the box of matter, the summed-volume table,
+the shadow bytes) is kept
 per world: under the same version it is used again; a small world (at most
 ``COMPARE_MAX_CELLS`` cells) also keeps a copy of its grid, so that a new version whose grid did
 not change (a task world's step often changes nothing) keeps them too, and keeps its last frame
@@ -25,10 +26,14 @@ batch of one.
 Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TILE``, and each
 tile's frustum (a box of directions holding all its rays) is first marched through the same
 cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
-the frustum stopped, in an air cell, and finds the same hit it would have found from the
-start. The threads take bands of tiles one at a time from a counter (``core/shares.py``: no
-numba parallel loop, which cost seconds of cold compile), in bit-reversed order, so that the
-last bands left are as cheap as any (sky and ground mixed).
+the frustum stopped, in an air cell, and finds the same hit it would have found from the start.
+A small world also keeps a summed-volume table of its cells with matter (eight reads tell
+whether any box of cells holds matter), and its tiles march through air cell by cell instead,
+in steps that double while the air holds: the eye of a task agent stands in a block with matter
+(the ground below it), where a march by blocks cannot start, and most of its tiles then end
+their march at the ground or in the sky. The threads take bands of tiles one at a time from a
+counter (``core/shares.py``: no numba parallel loop, which cost seconds of cold compile), in
+bit-reversed order, so that the last bands left are as cheap as any (sky and ground mixed).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
 that its optical z component is one metre, so the parameter of a hit is its depth in metres.
@@ -371,13 +376,109 @@ def _tile_start(coarse, shift, box, p, c, e):
 
 
 @jit
-def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy, light,
-            colors, table, background, rgbs, depths, labelss, counter) -> None:
+def _summed_volume(grid, sums) -> None:
+    """``sums[i, j, k]`` := the number of cells holding matter among the cells below (i, j, k)
+    on every axis (a summed-volume table, (nx + 1) x (ny + 1) x (nz + 1)): any box's count
+    is then eight reads (:func:`_box_empty`)."""
+    nx, ny, nz = grid.shape
+    sums[0] = 0
+    for i in range(nx):
+        sums[i + 1, 0] = 0
+        for j in range(ny):
+            sums[i + 1, j + 1, 0] = 0
+            run = 0
+            for k in range(nz):
+                run += grid[i, j, k] != 0
+                sums[i + 1, j + 1, k + 1] = run + sums[i + 1, j, k + 1]
+        for j in range(1, ny + 1):  # the slices before: a plain, vectorising add
+            for k in range(1, nz + 1):
+                sums[i + 1, j, k] += sums[i, j, k]
+
+
+@jit_inline
+def _box_empty(sums, x0, y0, z0, x1, y1, z1) -> bool:
+    """Whether the cells x0 .. x1 - 1, y0 .. y1 - 1, z0 .. z1 - 1 hold no matter."""
+    return (sums[x1, y1, z1] - sums[x0, y1, z1] - sums[x1, y0, z1] - sums[x1, y1, z0]
+            + sums[x0, y0, z1] + sums[x0, y1, z0] + sums[x1, y0, z0] - sums[x0, y0, z0]) == 0
+
+
+@jit_inline
+def _swept_empty(sums, p, c, e, t0, t1) -> bool:
+    """Whether the frustum p + t (c +- e) crosses only air from t0 to t1 (0 <= t0 <= t1): the
+    cells of the box that holds its cross-sections there, ``TILE_MARGIN`` wider, hold no matter
+    (cells beyond the grid are air)."""
+    lo0 = lo1 = lo2 = hi0 = hi1 = hi2 = 0
+    for a in range(3):
+        low = min(p[a] + t0 * (c[a] - e[a]), p[a] + t1 * (c[a] - e[a])) - TILE_MARGIN
+        high = max(p[a] + t0 * (c[a] + e[a]), p[a] + t1 * (c[a] + e[a])) + TILE_MARGIN
+        first = max(int(math.floor(low)), 0)
+        end = min(int(math.floor(high)) + 1, sums.shape[a] - 1)
+        if first >= end:
+            return True  # wholly beside the grid on this axis
+        if a == 0:
+            lo0, hi0 = first, end
+        elif a == 1:
+            lo1, hi1 = first, end
+        else:
+            lo2, hi2 = first, end
+    return _box_empty(sums, lo0, lo1, lo2, hi0, hi1, hi2)
+
+
+@jit_inline
+def _tile_start_cells(sums, box, p, c, e):
+    """:func:`_tile_start` for a world with a summed-volume table: the frustum marched through
+    air cell by cell rather than block by block, in steps that double while the air holds and
+    halve where it does not (down to a quarter of a cell): near a camera on the ground (a
+    task agent's, in a block with matter) it still goes on. inf: every ray of the tile leaves
+    the box of matter in air."""
+    if box[3] <= box[0]:
+        return math.inf
+    # before the cross-section overlaps the box of matter it is in air; past tb it has left
+    ta, tb = 0.0, math.inf
+    fastest = 0.0
+    for a in range(3):
+        up, down = c[a] + e[a], c[a] - e[a]
+        fastest = max(fastest, abs(up), abs(down))
+        if up > 0.0:
+            ta = max(ta, (box[a] - p[a]) / up)
+        elif p[a] < box[a]:
+            return math.inf
+        elif up < 0.0:
+            tb = min(tb, (box[a] - p[a]) / up)
+        if down < 0.0:
+            ta = max(ta, (box[a + 3] - p[a]) / down)
+        elif p[a] > box[a + 3]:
+            return math.inf
+        elif down > 0.0:
+            tb = min(tb, (box[a + 3] - p[a]) / down)
+    if ta > tb:
+        return math.inf
+    if fastest == 0.0:
+        return 0.0
+    cell = 1.0 / fastest  # the parameter of one cell along the fastest side
+    t, safe, step = ta, 0.0, cell
+    for _ in range(64):
+        if t > tb:
+            return math.inf  # every ray has left the box, in air
+        if _swept_empty(sums, p, c, e, t, t + step):
+            t = safe = t + step
+            step *= 2.0
+        elif step > 0.25 * cell:
+            step *= 0.5
+        else:
+            break
+    return safe
+
+
+@jit
+def _render(flats, ny, nz, coarse, shift, boxes, sums, shadows, cams, rots, jobs, f, cx, cy,
+            light, colors, table, background, rgbs, depths, labelss, counter) -> None:
     """The bands of tiles ``jobs[n]`` = (world b, band) of the worlds' frames (all arrays
     stacked on a first axis of B, one camera per world: ``cams[b]`` in cells, ``rots[b]`` world
     metres to cells), each taken from ``counter`` (:func:`run_shares`: on several threads at
     once). (One body, no helper per band: a helper is one more function to compile cold.)"""
     h, w = depths.shape[1], depths.shape[2]
+    cells_known = sums.shape[1] > 1  # a summed-volume table per world, or none
     while True:
         job = take(counter)
         if job >= jobs.shape[0]:
@@ -399,7 +500,10 @@ def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, c
             half = (abs(rot[0, 0]) * hox + abs(rot[0, 1]) * hoy,
                     abs(rot[1, 0]) * hox + abs(rot[1, 1]) * hoy,
                     abs(rot[2, 0]) * hox + abs(rot[2, 1]) * hoy)
-            t_start = _tile_start(field, shift, box, cam, centre, half)
+            if cells_known:
+                t_start = _tile_start_cells(sums[b], box, cam, centre, half)
+            else:
+                t_start = _tile_start(field, shift, box, cam, centre, half)
             for v in range(v0, v1):
                 oy = (v - cy) / f
                 for u in range(u0, u1):
@@ -420,15 +524,15 @@ def _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, c
 
 
 @jit_parallel
-def _render_on_loop(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy,
-                    light, colors, table, background, rgbs, depths, labelss, counter,
+def _render_on_loop(flats, ny, nz, coarse, shift, boxes, sums, shadows, cams, rots, jobs, f, cx,
+                    cy, light, colors, table, background, rgbs, depths, labelss, counter,
                     shares) -> None:
     """:func:`_render` on ``shares`` threads of numba's parallel loop: for a caller whose own
     step is a parallel loop (its threads spin a while after it, on the cores a pool thread of
     :func:`run_shares` would need). Compiled only where used: the loop costs seconds cold."""
     for _ in prange(shares):
-        _render(flats, ny, nz, coarse, shift, boxes, shadows, cams, rots, jobs, f, cx, cy, light,
-                colors, table, background, rgbs, depths, labelss, counter)
+        _render(flats, ny, nz, coarse, shift, boxes, sums, shadows, cams, rots, jobs, f, cx, cy,
+                light, colors, table, background, rgbs, depths, labelss, counter)
 
 
 #: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
@@ -437,9 +541,10 @@ KEEP, COMPARE, DERIVE = 0, 1, 2
 
 
 @jit
-def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed, known,
+def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed, known,
              compare, cams, rots, seen_cams, seen_rots, fresh, todo) -> None:
-    """Bring each world's derived data (skip field, box of matter, shadow bytes) up to date
+    """Bring each world's derived data (skip field, box of matter, summed-volume table where
+    ``sums`` holds one per world, shadow bytes) up to date
     with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE
     without ``compare`` or where ``known[b]`` is false: nothing is held); ``copies[b]``
     (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
@@ -481,6 +586,8 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, shadows, check, changed,
         for n in range(shadows.shape[1]):
             shadows[b, n] = 0
         _skip_field(grids[b], shift, coarse[b], boxes[b])
+        if sums.shape[1] > 1:
+            _summed_volume(grids[b], sums[b])
 
 
 def spread_rows(h: int) -> np.ndarray:
@@ -504,7 +611,8 @@ COMPARE_MAX_CELLS = 1 << 18
 class BatchRenderer:
     """The frames of B worlds of one shape, one camera each, in one call (parallel over the
     worlds' bands of tiles). Keeps, per world, what a frame derives from the grid (skip field,
-    box of matter, shadow bytes) and, for small worlds, a copy of the grid and the last frame:
+    box of matter, shadow bytes) and, for small worlds, a summed-volume table, a copy of the
+    grid and the last frame:
     a world whose grid did not change keeps its derived data, and one whose camera did not move
     either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
     bit for bit. Like the renderers, for one thread.
@@ -530,6 +638,9 @@ class BatchRenderer:
         self._copies = np.zeros((count, int(np.prod(cells)) if self._compare else 1), np.uint8)
         self._coarse = np.zeros((count, *(-(-n // block) for n in cells)), np.uint8)
         self._boxes = np.zeros((count, 6), np.int64)
+        # small worlds: a summed-volume table each, for the tiles' march through air
+        self._sums = np.zeros((count, *((n + 1 for n in cells) if self._compare else (1, 1, 1))),
+                              np.int32)
         self._shadows = np.zeros(shape, np.uint8)
         self._changed = np.zeros(count, np.bool_)
         self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
@@ -602,7 +713,7 @@ class BatchRenderer:
             self._seen = (k, colors.copy())
         todo = self._todo
         flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
-        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
+        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._sums,
                  self._shadows.reshape(count, -1), check, self._changed, self._known,
                  self._compare, cams, rots, self._seen_cams, self._seen_rots, fresh, todo)
         if self._compare:
@@ -617,8 +728,8 @@ class BatchRenderer:
             # on numba's thread count of the calling thread, as a parallel kernel would be
             shares = min(threads(), jobs.shape[0])
             args = (flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
-                    self._boxes, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy, LIGHT,
-                    colors, self._table, BACKGROUND, *out, new_counter())
+                    self._boxes, self._sums, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy,
+                    LIGHT, colors, self._table, BACKGROUND, *out, new_counter())
             if self.parallel_loop and shares > 1:
                 _render_on_loop(*args, shares)
             else:

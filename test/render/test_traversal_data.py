@@ -1,12 +1,19 @@
-"""What the traversal derives from a grid before it casts a ray: the box of matter that rays are
-clipped to and the blocks' distances to matter that rays jump by. A box that misses a cell of
-matter, or a distance too large, makes rays pass through matter; a box larger than the matter
-makes every ray near the ground walk further (the box is the cells', not the blocks')."""
+"""What the traversal derives from a grid before it casts a ray (the box of matter that rays are
+clipped to, the blocks' distances to matter that rays jump by, a small world's summed-volume
+table that a tile's rays march through air by), and the frames they give: every pixel the cell
+a plain walk from the eye meets first. A box that misses a cell of matter, a distance too large
+or a march past matter makes rays pass through matter; a box larger than the matter makes
+every ray near the ground walk further (the box is the cells', not the blocks')."""
 
+import math
+
+import numba
 import numpy as np
 import pytest
 
-from cellworld_ros.render.traversal import COARSE_SHIFT, MAX_SKIP, _skip_field, skip_distances
+from cellworld_ros.render.camera import Camera, Intrinsics, Pose
+from cellworld_ros.render.traversal import (COARSE_SHIFT, MAX_SKIP, BatchRenderer,
+                                            _skip_field, _summed_volume, skip_distances)
 
 
 def derive(grid):
@@ -15,6 +22,10 @@ def derive(grid):
     box = np.full(6, -7, np.int64)
     _skip_field(grid, COARSE_SHIFT, field, box)
     return field, box
+
+
+def _name(grid) -> str:
+    return f"{grid.shape}-{int(grid.astype(bool).sum())}"
 
 
 def grids():
@@ -31,7 +42,7 @@ def grids():
     return [*out, one, floor]
 
 
-@pytest.mark.parametrize("grid", grids(), ids=lambda g: f"{g.shape}-{int(g.astype(bool).sum())}")
+@pytest.mark.parametrize("grid", grids(), ids=_name)
 def test_the_box_is_the_box_of_the_cells_holding_matter(grid):
     _, box = derive(grid)
     cells = np.argwhere(grid != 0)
@@ -46,7 +57,7 @@ def test_an_empty_grid_has_an_empty_box_and_every_block_far():
     assert (box == 0).all() and (field == MAX_SKIP + 1).all()
 
 
-@pytest.mark.parametrize("grid", grids()[:6], ids=lambda g: f"{g.shape}-{int(g.astype(bool).sum())}")
+@pytest.mark.parametrize("grid", grids()[:6], ids=_name)
 def test_each_blocks_distance_is_its_chebyshev_distance_to_matter_in_blocks(grid):
     field = skip_distances(grid)
     block = 1 << COARSE_SHIFT
@@ -58,3 +69,102 @@ def test_each_blocks_distance_is_its_chebyshev_distance_to_matter_in_blocks(grid
         want = (MAX_SKIP + 1 if full.size == 0
                 else min(MAX_SKIP + 1, int(np.abs(full - b).max(axis=1).min())))
         assert field[b] == want, b
+
+
+@pytest.mark.parametrize("grid", grids()[:6], ids=_name)
+def test_the_summed_volume_counts_the_cells_with_matter_below_each_corner(grid):
+    sums = np.full(tuple(n + 1 for n in grid.shape), -1, np.int32)
+    _summed_volume(grid, sums)
+    want = np.zeros_like(sums)
+    want[1:, 1:, 1:] = (grid != 0).cumsum(0).cumsum(1).cumsum(2)
+    assert np.array_equal(sums, want)
+
+
+@numba.njit
+def _plain_walk(grid, eye, direction):
+    """The first cell with matter on the ray eye + t direction, t >= 0 (0: none): every cell it
+    crosses from the eye on, one face at a time, without a box, a skip or a march."""
+    n = grid.shape
+    t0, t1 = 0.0, math.inf
+    for a in range(3):
+        if direction[a] != 0.0:
+            ta, tb = (0 - eye[a]) / direction[a], (n[a] - eye[a]) / direction[a]
+            t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+        elif not 0 <= eye[a] < n[a]:
+            return 0
+    if t0 > t1:
+        return 0
+    cell = np.empty(3, np.int64)
+    step = np.empty(3, np.int64)
+    t_next = np.empty(3)
+    t_delta = np.empty(3)
+    for a in range(3):
+        cell[a] = min(max(int(math.floor(eye[a] + t0 * direction[a])), 0), n[a] - 1)
+        step[a] = 1 if direction[a] > 0 else -1
+        if direction[a] != 0.0:
+            face = cell[a] + 1 if direction[a] > 0 else cell[a]
+            t_next[a], t_delta[a] = (face - eye[a]) / direction[a], abs(1.0 / direction[a])
+        else:
+            t_next[a], t_delta[a] = math.inf, math.inf
+    while True:
+        e = grid[cell[0], cell[1], cell[2]]
+        if e != 0:
+            return e
+        a = 0 if t_next[0] <= t_next[1] and t_next[0] <= t_next[2] else (
+            1 if t_next[1] <= t_next[2] else 2)
+        cell[a] += step[a]
+        t_next[a] += t_delta[a]
+        if not 0 <= cell[a] < n[a]:
+            return 0
+
+
+def _plain_labels(grid, position, rotation, k: Intrinsics):
+    """The labels of a frame by :func:`_plain_walk` (positions and rotations in cells)."""
+    out = np.zeros((k.height, k.width), np.uint8)
+    for v in range(k.height):
+        for u in range(k.width):
+            d = rotation @ np.array([(u - k.cx) / k.f, (v - k.cy) / k.f, 1.0])
+            out[v, u] = _plain_walk(grid, position, d)
+    return out
+
+
+def _worlds(table):
+    rng = np.random.default_rng(8)
+    stone, sand = table.id_of("stone"), table.id_of("sand")
+    ground = np.zeros((32, 32, 16), np.uint8)
+    ground[:, :, :2] = stone
+    ground[9:14, 17:21, 2:5] = sand  # mounds on a floor, as the task worlds
+    ground[22:24, 6:8, 2:4] = sand
+    ground[5, 5, 9] = sand  # single cells in the air: a march must not step past them
+    ground[27, 12, 3] = stone
+    sparse = (rng.random((24, 20, 12)) < 0.004).astype(np.uint8) * sand
+    thin = np.zeros((20, 20, 10), np.uint8)
+    thin[10, :, :] = stone  # a wall one cell thick, with a hole
+    thin[10, 9:11, 4:6] = 0
+    return [ground, sparse, thin]
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_every_pixel_is_the_first_cell_a_plain_walk_from_the_eye_meets(table, index):
+    # the eyes: on the ground and low (a task agent's), inside among the matter, above, and
+    # outside looking in; off every cell plane, so that no ray runs exactly along an edge
+    grid = _worlds(table)[index]
+    size = np.array(grid.shape, float)
+    rng = np.random.default_rng(index)
+    k = Intrinsics(48, 40, 90.0)
+    eyes = [size * [0.5, 0.5, 0.0] + [0.013, 0.027, 3.53], size * [0.3, 0.6, 0.5] + 0.011,
+            size * [0.5, 0.5, 1.6] + 0.017, size * [-0.4, 1.3, 0.9] + 0.019]
+    renderer = BatchRenderer()
+    for n, eye in enumerate(eyes):
+        for _ in range(4):
+            look = rng.normal(size=3)
+            if n == 3:
+                look = size / 2 - eye + rng.normal(size=3) * 3
+            rotation = Pose.looking_at(eye * 0.1, (eye + look) * 0.1).rotation()
+            camera = Camera(k, Pose.looking_at(eye * 0.1, (eye + look) * 0.1))
+            _, _, labels = renderer.render(grid[None], (eye * 0.1)[None], rotation[None], k,
+                                           (0.0, 0.0, 0.0), 0.1, table.colors)
+            want = _plain_labels(grid, eye, rotation, k)
+            wrong = np.argwhere(labels[0] != want)
+            assert not wrong.size, (f"eye {eye}, pose {camera.pose}: {len(wrong)} pixels, "
+                                    f"first {wrong[:3].tolist()}")
