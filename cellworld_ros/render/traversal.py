@@ -317,32 +317,39 @@ def _ahead(p, c, e, t, a, shift):
 
 
 @jit_inline
+def _frustum_span(box, p, c, e):
+    """The parameters (ta, tb) between which the frustum p + t (c +- e) (t >= 0) overlaps the
+    box of matter: before ta its cross-section is in air, after tb every ray of it has left the
+    box. ta > tb: no ray meets the box (or the box is empty)."""
+    if box[3] <= box[0]:
+        return math.inf, -math.inf
+    ta, tb = 0.0, math.inf
+    for a in range(3):
+        lo, hi = box[a], box[a + 3]
+        up, down = c[a] + e[a], c[a] - e[a]  # slopes of the section's upper and lower side
+        if up > 0.0:
+            ta = max(ta, (lo - p[a]) / up)
+        elif p[a] < lo:
+            return math.inf, -math.inf
+        elif up < 0.0:
+            tb = min(tb, (lo - p[a]) / up)
+        if down < 0.0:
+            ta = max(ta, (hi - p[a]) / down)
+        elif p[a] > hi:
+            return math.inf, -math.inf
+        elif down > 0.0:
+            tb = min(tb, (hi - p[a]) / down)
+    return ta, tb
+
+
+@jit_inline
 def _tile_start(coarse, shift, box, p, c, e):
     """A ray parameter up to which the frustum p + t (c +- e) (a box of directions: every ray
     of a tile lies in it) crosses only air: the frustum's cross-section, a box, marched through
     the cubes of empty blocks. inf: no ray of the tile meets the box of matter; 0: nothing
     known. A parameter returned is one the section was marched to: it then lies at least
     ``TILE_MARGIN`` inside air, so that a ray started there starts in an air cell."""
-    lo = (box[0], box[1], box[2])
-    hi = (box[3], box[4], box[5])
-    if box[3] <= box[0]:
-        return math.inf
-    # before the cross-section overlaps the box of matter, it is in air
-    ta, tb = 0.0, math.inf
-    for a in range(3):
-        up, down = c[a] + e[a], c[a] - e[a]  # slopes of the section's upper and lower side
-        if up > 0.0:
-            ta = max(ta, (lo[a] - p[a]) / up)
-        elif p[a] < lo[a]:
-            return math.inf
-        elif up < 0.0:
-            tb = min(tb, (lo[a] - p[a]) / up)
-        if down < 0.0:
-            ta = max(ta, (hi[a] - p[a]) / down)
-        elif p[a] > hi[a]:
-            return math.inf
-        elif down > 0.0:
-            tb = min(tb, (hi[a] - p[a]) / down)
+    ta, tb = _frustum_span(box, p, c, e)
     if ta > tb:
         return math.inf
     nx, ny, nz = coarse.shape
@@ -431,28 +438,10 @@ def _tile_start_cells(sums, box, p, c, e):
     halve where it does not (down to a quarter of a cell): near a camera on the ground (a
     task agent's, in a block with matter) it still goes on. inf: every ray of the tile leaves
     the box of matter in air."""
-    if box[3] <= box[0]:
-        return math.inf
-    # before the cross-section overlaps the box of matter it is in air; past tb it has left
-    ta, tb = 0.0, math.inf
-    fastest = 0.0
-    for a in range(3):
-        up, down = c[a] + e[a], c[a] - e[a]
-        fastest = max(fastest, abs(up), abs(down))
-        if up > 0.0:
-            ta = max(ta, (box[a] - p[a]) / up)
-        elif p[a] < box[a]:
-            return math.inf
-        elif up < 0.0:
-            tb = min(tb, (box[a] - p[a]) / up)
-        if down < 0.0:
-            ta = max(ta, (box[a + 3] - p[a]) / down)
-        elif p[a] > box[a + 3]:
-            return math.inf
-        elif down > 0.0:
-            tb = min(tb, (box[a + 3] - p[a]) / down)
+    ta, tb = _frustum_span(box, p, c, e)
     if ta > tb:
         return math.inf
+    fastest = max(abs(c[0]) + e[0], abs(c[1]) + e[1], abs(c[2]) + e[2])
     if fastest == 0.0:
         return 0.0
     cell = 1.0 / fastest  # the parameter of one cell along the fastest side
