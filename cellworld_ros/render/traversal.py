@@ -3,36 +3,36 @@
 Each pixel's ray is clipped to the box of the cells that hold matter (outside it there is only
 air: a camera on the ground sees the sky through the few cells above the highest matter, not
 through the rest of a block) and walks the cells it crosses, one face at a time, until it meets
-a non-vacuum cell. Rays
-cross air fast through a coarse grid of ``2**COARSE_SHIFT`` cubes of cells holding each block's
-Chebyshev distance to the nearest block with matter: from a block at distance d the ray jumps
-straight out of the cube of empty blocks of radius d - 1 around it (the cube cut to the box, so
-a ray that leaves the box during a jump is done). In a block with matter it walks cell by cell
-until it hits or leaves the block. A second walk, from the centre of the face hit toward the
-light, gives the face's shadow; it is remembered per face (a byte per cell) until the world
-changes. A change of the world costs one serial pass over the grid (the block occupancy and the box) and
-two over the blocks (the distances), nothing more.
+a non-vacuum cell. Rays cross air fast through a coarse grid of ``2**COARSE_SHIFT`` cubes of
+cells holding each block's Chebyshev distance to the nearest block with matter: from a block at
+distance d the ray jumps straight out of the cube of empty blocks of radius d - 1 around it
+(the cube cut to the box, so a ray that leaves the box during a jump is done). In a block with
+matter it walks cell by cell until it hits or leaves the block. A second walk, from the centre
+of the face hit toward the light, gives the face's shadow; it is remembered per face (a byte
+per cell) until the world changes. A change of the world costs one serial pass over the grid
+(the block occupancy and the box) and two over the blocks (the distances); a small world's
+summed-volume table (below) is one more pass, and 4 bytes a cell.
 
 What a frame derives from the grid (the distances, the box of matter, the summed-volume table,
-the shadow bytes) is kept
-per world: under the same version it is used again; a small world (at most
-``COMPARE_MAX_CELLS`` cells) also keeps a copy of its grid, so that a new version whose grid did
-not change (a task world's step often changes nothing) keeps them too, and keeps its last frame
-where the camera did not move either. Everything kept is what the same grid would give again,
-so a frame is bit for bit the frame of a renderer that keeps nothing. :class:`BatchRenderer`
-renders B worlds of one shape, one camera each, in one call; :class:`TraversalRenderer` is the
-batch of one.
+the shadow bytes) is kept per world: under the same version it is used again; a small world (at
+most ``COMPARE_MAX_CELLS`` cells) also keeps a copy of its grid, so that a new version whose
+grid did not change (a task world's step often changes nothing) keeps them too, and keeps its
+last frame where the camera did not move either. Everything kept is what the same grid would
+give again, so a frame is bit for bit the frame of a renderer that keeps nothing.
+:class:`BatchRenderer` renders B worlds of one shape, one camera each, in one call;
+:class:`TraversalRenderer` is the batch of one.
 
 Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TILE``, and each
 tile's frustum (a box of directions holding all its rays) is first marched through the same
 cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
-the frustum stopped, in an air cell, and finds the same hit it would have found from the start.
-A small world also keeps a summed-volume table of its cells with matter (eight reads tell
-whether any box of cells holds matter), and its tiles march through air cell by cell instead,
-in steps that double while the air holds: the eye of a task agent stands in a block with matter
-(the ground below it), where a march by blocks cannot start, and most of its tiles then end
-their march at the ground or in the sky. The threads take bands of tiles one at a time from a
-counter (``core/shares.py``: no numba parallel loop, which cost seconds of cold compile), in
+the frustum stopped, in an air cell, and finds the cell it would have found from the start (a
+ray that runs exactly along a cell edge may find the cell on either side of it). A small world
+also keeps a summed-volume table of its cells with matter (eight reads tell whether any box of
+cells holds matter), and its tiles march through air cell by cell instead, in steps that double
+while the air holds: the eye of a task agent stands in a block with matter (the ground below
+it), where a march by blocks cannot start, and most of its tiles then end their march at the
+ground or in the sky. The threads take bands of tiles one at a time from a counter
+(``core/shares.py``: no numba parallel loop, which cost seconds of cold compile), in
 bit-reversed order, so that the last bands left are as cheap as any (sky and ground mixed).
 
 All geometry is in cell units (``(x - origin) / voxel_size``); a ray's direction is scaled so
@@ -161,7 +161,8 @@ def _cast(cells, ny, nz, coarse, shift, box, px, py, pz, dx, dy, dz, t_start):
 
     ``box`` (lo x y z, hi x y z, in cells) holds every cell with matter: the ray is clipped to
     it. element 0: nothing hit. Normal code 0: the ray starts inside matter (t = 0).
-    ``t_start``: the ray is known to cross only air before it (0: nothing known).
+    ``t_start``: the ray is known to cross only air before it, and its point there lies inside
+    an air cell, off the cell's faces (0: nothing known; inf: the ray meets no matter).
     """
     lx0, ly0, lz0, hx0, hy0, hz0 = box[0], box[1], box[2], box[3], box[4], box[5]
     if hx0 <= lx0:
@@ -600,8 +601,9 @@ COMPARE_MAX_CELLS = 1 << 18
 class BatchRenderer:
     """The frames of B worlds of one shape, one camera each, in one call (parallel over the
     worlds' bands of tiles). Keeps, per world, what a frame derives from the grid (skip field,
-    box of matter, shadow bytes) and, for small worlds, a summed-volume table, a copy of the
-    grid and the last frame:
+    box of matter, shadow bytes) and, for small worlds, a summed-volume table (4 bytes a
+    cell, more than the grid, its copy and the shadow bytes together), a copy of the grid and
+    the last frame:
     a world whose grid did not change keeps its derived data, and one whose camera did not move
     either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
     bit for bit. Like the renderers, for one thread.

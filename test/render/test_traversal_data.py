@@ -11,9 +11,12 @@ import numba
 import numpy as np
 import pytest
 
-from cellworld_ros.render.camera import Camera, Intrinsics, Pose
+from cellworld_ros.render import traversal
+from cellworld_ros.render.camera import Intrinsics, Pose
 from cellworld_ros.render.traversal import (COARSE_SHIFT, MAX_SKIP, BatchRenderer,
                                             _skip_field, _summed_volume, skip_distances)
+
+VOXEL = 0.1
 
 
 def derive(grid):
@@ -82,8 +85,9 @@ def test_the_summed_volume_counts_the_cells_with_matter_below_each_corner(grid):
 
 @numba.njit
 def _plain_walk(grid, eye, direction):
-    """The first cell with matter on the ray eye + t direction, t >= 0 (0: none): every cell it
-    crosses from the eye on, one face at a time, without a box, a skip or a march."""
+    """(t, element) of the first cell with matter on the ray eye + t direction, t >= 0, and the
+    parameter where the ray enters it ((inf, 0): none): every cell it crosses from the eye on,
+    one face at a time, without a box, a skip or a march."""
     n = grid.shape
     t0, t1 = 0.0, math.inf
     for a in range(3):
@@ -91,9 +95,9 @@ def _plain_walk(grid, eye, direction):
             ta, tb = (0 - eye[a]) / direction[a], (n[a] - eye[a]) / direction[a]
             t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
         elif not 0 <= eye[a] < n[a]:
-            return 0
+            return math.inf, 0
     if t0 > t1:
-        return 0
+        return math.inf, 0
     cell = np.empty(3, np.int64)
     step = np.empty(3, np.int64)
     t_next = np.empty(3)
@@ -106,26 +110,30 @@ def _plain_walk(grid, eye, direction):
             t_next[a], t_delta[a] = (face - eye[a]) / direction[a], abs(1.0 / direction[a])
         else:
             t_next[a], t_delta[a] = math.inf, math.inf
+    t = t0
     while True:
         e = grid[cell[0], cell[1], cell[2]]
         if e != 0:
-            return e
+            return t, e
         a = 0 if t_next[0] <= t_next[1] and t_next[0] <= t_next[2] else (
             1 if t_next[1] <= t_next[2] else 2)
+        t = t_next[a]
         cell[a] += step[a]
         t_next[a] += t_delta[a]
         if not 0 <= cell[a] < n[a]:
-            return 0
+            return math.inf, 0
 
 
-def _plain_labels(grid, position, rotation, k: Intrinsics):
-    """The labels of a frame by :func:`_plain_walk` (positions and rotations in cells)."""
-    out = np.zeros((k.height, k.width), np.uint8)
+def _plain_frame(grid, position, rotation, k: Intrinsics):
+    """(depth, labels) of a frame by :func:`_plain_walk` (the eye in cells, the ray's
+    direction in cells per unit of optical z)."""
+    depth = np.full((k.height, k.width), np.inf)
+    labels = np.zeros((k.height, k.width), np.uint8)
     for v in range(k.height):
         for u in range(k.width):
             d = rotation @ np.array([(u - k.cx) / k.f, (v - k.cy) / k.f, 1.0])
-            out[v, u] = _plain_walk(grid, position, d)
-    return out
+            depth[v, u], labels[v, u] = _plain_walk(grid, position, d)
+    return depth, labels
 
 
 def _worlds(table):
@@ -141,11 +149,24 @@ def _worlds(table):
     thin = np.zeros((20, 20, 10), np.uint8)
     thin[10, :, :] = stone  # a wall one cell thick, with a hole
     thin[10, 9:11, 4:6] = 0
-    return [ground, sparse, thin]
+    odd = (rng.random((13, 10, 7)) < 0.05).astype(np.uint8) * stone  # sides of no whole block
+    single = np.zeros((9, 11, 6), np.uint8)
+    single[5, 2, 3] = sand
+    return [ground, sparse, thin, odd, single, np.zeros((8, 8, 8), np.uint8)]
 
 
-@pytest.mark.parametrize("index", range(3))
-def test_every_pixel_is_the_first_cell_a_plain_walk_from_the_eye_meets(table, index):
+@pytest.fixture(params=["cells", "blocks"])
+def tiles_march_by(request, monkeypatch):
+    """The march a tile takes: by cells with a summed-volume table (the small worlds'), or by
+    blocks (the large worlds', here forced on small ones)."""
+    if request.param == "blocks":
+        monkeypatch.setattr(traversal, "COMPARE_MAX_CELLS", 0)
+    return request.param
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_every_pixel_is_the_first_cell_a_plain_walk_from_the_eye_meets(table, index,
+                                                                      tiles_march_by):
     # the eyes: on the ground and low (a task agent's), inside among the matter, above, and
     # outside looking in; off every cell plane, so that no ray runs exactly along an edge
     grid = _worlds(table)[index]
@@ -160,11 +181,16 @@ def test_every_pixel_is_the_first_cell_a_plain_walk_from_the_eye_meets(table, in
             look = rng.normal(size=3)
             if n == 3:
                 look = size / 2 - eye + rng.normal(size=3) * 3
-            rotation = Pose.looking_at(eye * 0.1, (eye + look) * 0.1).rotation()
-            camera = Camera(k, Pose.looking_at(eye * 0.1, (eye + look) * 0.1))
-            _, _, labels = renderer.render(grid[None], (eye * 0.1)[None], rotation[None], k,
-                                           (0.0, 0.0, 0.0), 0.1, table.colors)
-            want = _plain_labels(grid, eye, rotation, k)
+            pose = Pose.looking_at(eye * VOXEL, (eye + look) * VOXEL)
+            rotation = pose.rotation()
+            _, depth, labels = renderer.render(grid[None], (eye * VOXEL)[None], rotation[None],
+                                               k, (0.0, 0.0, 0.0), VOXEL, table.colors)
+            want_t, want = _plain_frame(grid, eye, rotation, k)
             wrong = np.argwhere(labels[0] != want)
-            assert not wrong.size, (f"eye {eye}, pose {camera.pose}: {len(wrong)} pixels, "
-                                    f"first {wrong[:3].tolist()}")
+            assert not wrong.size, (f"{tiles_march_by}: eye {eye}, pose {pose}: "
+                                    f"{len(wrong)} labels, first {wrong[:3].tolist()}")
+            hit = want != 0
+            # the depth of a hit is where the ray enters its cell (metres: a cell is VOXEL)
+            assert np.allclose(depth[0][hit], want_t[hit] * VOXEL, rtol=1e-5, atol=1e-7), (
+                f"{tiles_march_by}: eye {eye}, pose {pose}: depths")
+            assert np.isinf(depth[0][~hit]).all()

@@ -33,7 +33,10 @@ original = getattr(owner, name)
 def stopped_first(*args, **kwargs):
     os.kill(os.getpid(), SIGNAL)
     deadline = time.time() + 5.0
-    while rclpy.ok() and time.time() < deadline:
+    while rclpy.ok():
+        if time.time() > deadline:  # the test's premise failed: say so, not a timeout later
+            print(f"{SIGNAL.name} did not bring the context down within 5 s", file=sys.stderr)
+            os._exit(3)
         time.sleep(0.01)
     return original(*args, **kwargs)
 
