@@ -534,9 +534,9 @@ KEEP, COMPARE, DERIVE = 0, 1, 2
 def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed, known,
              compare, cams, rots, seen_cams, seen_rots, fresh, todo) -> None:
     """Bring each world's derived data (skip field, box of matter, summed-volume table where
-    ``sums`` holds one per world, shadow bytes) up to date
-    with its grid, as ``check[b]`` says (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE
-    without ``compare`` or where ``known[b]`` is false: nothing is held); ``copies[b]``
+    ``sums`` holds one per world, shadow bytes) up to date with its grid, as ``check[b]`` says
+    (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE without ``compare`` or where ``known[b]`` is
+    false: nothing is held); ``copies[b]``
     (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
     in order; ``shadows`` are flat too). ``changed[b]``: they were derived anew. ``todo[b]``:
     the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
@@ -603,9 +603,8 @@ class BatchRenderer:
     worlds' bands of tiles). Keeps, per world, what a frame derives from the grid (skip field,
     box of matter, shadow bytes) and, for small worlds, a summed-volume table (4 bytes a
     cell, more than the grid, its copy and the shadow bytes together), a copy of the grid and
-    the last frame:
-    a world whose grid did not change keeps its derived data, and one whose camera did not move
-    either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
+    the last frame: a world whose grid did not change keeps its derived data, and one whose
+    camera did not move either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
     bit for bit. Like the renderers, for one thread.
 
     ``parallel_loop``: share a frame's work out on numba's parallel loop instead of a pool of

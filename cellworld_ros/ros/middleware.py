@@ -145,4 +145,3 @@ def node_profile_for_this_process() -> Iterator[None]:
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
-

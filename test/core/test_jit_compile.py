@@ -18,6 +18,7 @@ from cellworld_ros.core import load_element_table
 from cellworld_ros.core import jit as presets
 from cellworld_ros.ros.paths import config_dir
 from cellworld_ros.tools import precompile
+from processes import alive
 
 
 def _uncached(function):
@@ -105,14 +106,6 @@ os._exit(0)
 """
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def test_the_workers_end_when_their_parent_is_gone(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     # (the workers write to the parent's stderr: reading only its stdout's first line, the
@@ -124,9 +117,9 @@ def test_the_workers_end_when_their_parent_is_gone(tmp_path):
     assert len(pids) == len(precompile.WORKERS)
     try:
         deadline = time.time() + 5.0  # a compile takes tens of seconds; the check 0.2 s
-        while any(_alive(p) for p in pids) and time.time() < deadline:
+        while any(alive(p) for p in pids) and time.time() < deadline:
             time.sleep(0.05)
-        left = [p for p in pids if _alive(p)]
+        left = [p for p in pids if alive(p)]
         for pid in left:
             os.kill(pid, 9)
         assert not left, "a worker went on compiling after its parent was gone"

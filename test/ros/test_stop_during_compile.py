@@ -14,6 +14,7 @@ import pytest
 from sensor_msgs.msg import Image
 
 from cellworld_ros.client import NODE_COMMAND, NodeProcess
+from processes import alive, children
 
 #: What the README promises for Ctrl-C and SIGTERM.
 STOP_WITHIN_S = 3.0
@@ -83,26 +84,6 @@ def test_a_stop_during_the_cameras_first_compile_ends_the_node(tmp_path, client,
         stop_within_deadline(node, sig)
 
 
-def _children(pid: int) -> list[int]:
-    """The processes whose parent is ``pid`` (from /proc)."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_stop_before_the_node_is_ready_ends_it_and_its_workers(tmp_path, sig):
     # the earliest moment: the compile workers run the parts the node waits for before it
@@ -115,7 +96,7 @@ def test_a_stop_before_the_node_is_ready_ends_it_and_its_workers(tmp_path, sig):
                                 stdout=out, stderr=subprocess.STDOUT, env=env)
     try:
         deadline = time.time() + 60
-        while not (workers := _children(node.pid)) and time.time() < deadline:
+        while not (workers := children(node.pid)) and time.time() < deadline:
             time.sleep(0.05)
         assert workers, "the node started no compile workers"
         assert "ready in" not in log.read_text(), "the node was ready before the stop"
@@ -128,7 +109,7 @@ def test_a_stop_before_the_node_is_ready_ends_it_and_its_workers(tmp_path, sig):
             node.kill()
     assert code == 0 and took < STOP_WITHIN_S, f"exit {code} after {took:.1f} s"
     time.sleep(0.1)
-    assert not [p for p in workers if _alive(p)], "a worker went on after the node ended"
+    assert not [p for p in workers if alive(p)], "a worker went on after the node ended"
     time.sleep(3.0)  # a worker's first part would have ended by now
     assert "Traceback" not in log.read_text(), log.read_text()
 
