@@ -24,7 +24,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "cellworld_node = cellworld_ros.ros.node:main",
+            "cellworld_node = cellworld_ros.ros.start:main",
             "cellworld_bench = cellworld_ros.tools.bench:main",
             "cellworld_picture = cellworld_ros.tools.picture:main",
             "cellworld = cellworld_ros.cli.main:main",

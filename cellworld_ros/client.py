@@ -47,7 +47,7 @@ def _node_command() -> list[str]:
     if beside.is_file():
         return [str(beside)]
     on_path = shutil.which("cellworld_node")
-    return [on_path] if on_path else [sys.executable, "-m", "cellworld_ros.ros.node"]
+    return [on_path] if on_path else [sys.executable, "-m", "cellworld_ros.ros.start"]
 
 
 NODE_COMMAND = _node_command()

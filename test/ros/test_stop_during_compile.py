@@ -135,3 +135,34 @@ def test_a_stop_at_any_step_of_the_nodes_construction_is_a_stop(moment, sig):
     assert done.returncode == 0, f"exit {done.returncode}:\n{out}"
     assert "Traceback" not in out and "bad configuration" not in out, out
     assert took < 30, f"took {took:.1f} s"
+
+
+def _maps(pid: int, library: str) -> bool:
+    try:
+        return library in (Path("/proc") / str(pid) / "maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_while_the_command_still_imports_the_node_is_a_stop(tmp_path, sig):
+    # The earliest moment a user can press Ctrl-C: Python is still importing the node (rclpy's
+    # extension is loaded, numba and the kernels' modules come after it, a second or more).
+    # Before cellworld_ros.ros.start took the signals first, SIGINT there printed a
+    # KeyboardInterrupt traceback (exit -2) and SIGTERM ended the process without an exit code.
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty_cache")}
+    node = subprocess.Popen([*NODE_COMMAND, "--ros-args", "-p", "live_view_port:=0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        deadline = time.time() + 60
+        while not _maps(node.pid, "_rclpy_pybind11") and time.time() < deadline:
+            time.sleep(0.002)
+        node.send_signal(sig)
+        start = time.perf_counter()
+        out, _ = node.communicate(timeout=30)
+        took = time.perf_counter() - start
+    finally:
+        if node.poll() is None:
+            node.kill()
+    assert node.returncode == 0 and took < STOP_WITHIN_S, f"exit {node.returncode}:\n{out}"
+    assert "Traceback" not in out and "ready in" not in out, out
