@@ -289,19 +289,21 @@ def new_row(cell: tuple[int, int, int], size: tuple[int, int, int], yaw: float,
 
 def carried_of(agents: Agents, a: int, names: dict[int, str]) -> dict[str, int]:
     """What agent ``a`` carries, by element name (``AgentState.carried``)."""
-    return {names[e]: int(n) for e, n in enumerate(agents.carried[a]) if n}
+    # over a list: iterating a NumPy row makes a scalar of every entry (an env's every info)
+    return {names[e]: n for e, n in enumerate(agents.carried[a].tolist()) if n}
 
 
 def last_tool_of(agents: Agents, a: int, names: dict[int, str]) -> ToolResult | None:
     """What agent ``a``'s last dig or place moved (``AgentState.last_tool``), None before
     its first."""
-    row = agents.ints[a]
-    if row[kernel.TOOL] == kernel.TOOL_NONE:
+    tool = int(agents.ints[a, kernel.TOOL])
+    if tool == kernel.TOOL_NONE:
         return None
-    moved = int(row[kernel.TOOL_CELLS])
-    dug = moved if row[kernel.TOOL] == kernel.TOOL_DIG else 0
-    return ToolResult(dug=dug, placed=moved - dug, carried=int(agents.carried[a].sum()),
-                      per_element={names[e]: int(n) for e, n in enumerate(agents.tool[a]) if n})
+    moved = int(agents.ints[a, kernel.TOOL_CELLS])
+    dug = moved if tool == kernel.TOOL_DIG else 0
+    return ToolResult(dug=dug, placed=moved - dug, carried=sum(agents.carried[a].tolist()),
+                      per_element={names[e]: n for e, n in enumerate(agents.tool[a].tolist())
+                                   if n})
 
 
 def state_of(agents: Agents, a: int, names: dict[int, str], supported: bool) -> AgentState:

@@ -24,6 +24,7 @@ from .errors import EditError
 from .jit import jit_parallel, jit_step_parallel
 from .kernels import agents as agent_kernel
 from .kernels import margolus
+from .kernels.summary import _book_reactions
 from .partition import _keeps
 from .rng import DOMAIN_BLOCK, step_key
 from .rules import TILE
@@ -66,15 +67,7 @@ def step_batch(active, grids, offsets, seeds, steps, blocks, tables, stable, dir
         offsets[b, 0] = ox if _keeps(seeds[b], step, 0) else 1 - ox
         offsets[b, 1] = oy if _keeps(seeds[b], step, 1) else 1 - oy
         offsets[b, 2] = step % 2
-        # Ledger.record_reactions: fired[r] @ consumes and @ produces, in integers
-        for r in range(consumes.shape[0]):
-            fired = 0
-            for g in range(counts.shape[1]):
-                fired += counts[b, g, r]
-            if fired:
-                for e in range(consumes.shape[1]):
-                    consumed[b, e] += fired * consumes[r, e]
-                    produced[b, e] += fired * produces[r, e]
+        _book_reactions(counts[b], consumes, produces, consumed[b], produced[b])
         if view_k > 0:
             agent_kernel.observe_voxels(grid, ints[b], 0, view_k, view_wall, views[b])
 

@@ -26,8 +26,6 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parents[1]
@@ -127,6 +125,7 @@ from numba.core import errors, types  # noqa: E402
 from numba.core import config as numba_config  # noqa: E402
 from numba.core.compiler_lock import global_compiler_lock  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
+from numba.np.ufunc import parallel as _parallel  # noqa: E402
 
 
 class _PlainArguments(CPUDispatcher):
@@ -215,6 +214,13 @@ def max_threads() -> int:
 
 def threads() -> int:
     """The number of threads parallel kernels called from this thread use."""
+    # once numba's threads are up, its own C getter without numba.get_num_threads' two locks
+    # (an env's step asks four times; 1 us each); before that, or should numba's private
+    # names change, numba.get_num_threads
+    if getattr(_parallel, "_is_initialized", False):
+        count = _parallel._get_num_threads()
+        if count > 0:
+            return count
     return numba.get_num_threads()
 
 
@@ -235,19 +241,34 @@ def threading_layer() -> str:
 PARALLEL_MIN_CELLS = 4_000_000
 
 
-@contextmanager
-def threads_for(cells: int) -> Iterator[None]:
+class threads_for:  # noqa: N801 - used as a function, like contextlib.suppress
     """Within the block, parallel kernels called from this thread use one thread for a grid of
     fewer than :data:`PARALLEL_MIN_CELLS` cells (numba's thread count is per calling thread,
-    so a stepping thread beside it keeps its own)."""
-    before = numba.get_num_threads()
-    # set only where it changes: numba.set_num_threads costs microseconds even when it
-    # changes nothing, and a small world's step is tens of them
-    change = cells < PARALLEL_MIN_CELLS and before != 1
-    if change:
-        numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        if change:
-            numba.set_num_threads(before)
+    so a stepping thread beside it keeps its own). A class, not a generator: an env's step
+    enters it twice, and contextlib's wrapping cost more than the check."""
+
+    __slots__ = ("_before", "_cells", "_entered")
+
+    def __init__(self, cells: int) -> None:
+        self._cells = cells
+        self._before = 0  # the count to restore on exit; 0: none was changed
+        self._entered = False
+
+    def __enter__(self) -> None:
+        if self._entered:  # as a generator's context manager: one use at a time
+            msg = "threads_for is entered already: make one per block"
+            raise RuntimeError(msg)
+        self._entered = True
+        # set only where it changes: numba.set_num_threads costs microseconds even when it
+        # changes nothing, and a small world's step is tens of them
+        if self._cells < PARALLEL_MIN_CELLS:
+            before = threads()
+            if before != 1:
+                numba.set_num_threads(1)
+                self._before = before
+
+    def __exit__(self, *exc: object) -> None:
+        self._entered = False
+        if self._before:
+            numba.set_num_threads(self._before)
+            self._before = 0

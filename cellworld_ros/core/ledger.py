@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels.summary import count_ids
+from .kernels.summary import COUNT_CHUNK, book_reactions, count_ids, count_ids_serial
 
 FIELDS = ("initial", "spawned", "removed", "produced", "consumed")
 
@@ -37,13 +37,18 @@ class Ledger:
     def expected(self) -> np.ndarray:
         return self.initial + self.spawned - self.removed + self.produced - self.consumed
 
-    def record_reactions(self, fired: np.ndarray, consumes: np.ndarray,
+    def record_reactions(self, counts: np.ndarray, consumes: np.ndarray,
                          produces: np.ndarray) -> None:
-        """Book ``fired[r]`` firings of each reaction r, which turns the cells
+        """Book a step's reactions: ``counts[g, r]`` firings of reaction r (by the kernel's
+        group g, summed here; a 1-d ``counts`` is one group's), each turning the cells
         ``consumes[r]`` (per id) into ``produces[r]``."""
-        if fired.any():
-            self.consumed += fired @ consumes[: fired.size]
-            self.produced += fired @ produces[: fired.size]
+        counts = np.atleast_2d(counts)
+        if counts.shape[1] < consumes.shape[0] or consumes.shape != produces.shape:
+            msg = (f"reaction counts of shape {counts.shape} do not cover the "
+                   f"{consumes.shape[0]} reactions of consumes {consumes.shape} and produces "
+                   f"{produces.shape}")
+            raise ValueError(msg)
+        book_reactions(counts, consumes, produces, self.consumed, self.produced)
 
     def record_edit(self, before: np.ndarray, after: np.ndarray) -> None:
         """Book the cells an edit changed: ``before[i]`` became ``after[i]`` (vacuum ignored)."""
@@ -96,5 +101,6 @@ def undefined_ids(grid: np.ndarray, defined) -> list[int]:
 def count_elements(grid: np.ndarray, size: int) -> np.ndarray:
     """Cells per element id (int64, length ``size``)."""
     out = np.zeros(size, dtype=np.int64)
-    count_ids(np.ascontiguousarray(grid).reshape(-1), size, out)
+    flat = np.ascontiguousarray(grid).reshape(-1)
+    (count_ids if flat.size > COUNT_CHUNK else count_ids_serial)(flat, size, out)
     return out

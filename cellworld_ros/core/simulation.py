@@ -80,7 +80,7 @@ class Simulation:
                 w.offsets = next_offsets(w.seed, w.step, w.offsets)
         finally:
             if t.reactions:
-                w.ledger.record_reactions(self._counts.sum(axis=0), t.reaction_consumes,
+                w.ledger.record_reactions(self._counts, t.reaction_consumes,
                                            t.reaction_produces)
 
     def invalidate(self) -> None:

@@ -34,6 +34,7 @@ import numpy as np
 from ..core import ElementTable, Simulation, World, count_elements, set_threads, state_hash
 from ..core import agents as bodies
 from ..core.jit import CACHE_DIR, source_hash, threads
+from ..core.kernels.summary import count_ids
 from ..core.rules import TILE
 
 #: The parts stepping waits for (a step of a world with agents runs both kernels), first.
@@ -71,7 +72,9 @@ def _agents(grid: np.ndarray, table: ElementTable) -> None:
 def _summaries(grid: np.ndarray, table: ElementTable) -> None:
     world = World.fresh(grid.copy(), table.size)
     state_hash(world)
-    count_elements(world.grid, table.size)
+    count_elements(world.grid, table.size)  # the probe's: one chunk, counted serially
+    # and the parallel count a world of more than one chunk takes
+    count_ids(world.grid.reshape(-1), table.size, np.zeros(table.size, np.int64))
 
 
 def _cloud(grid: np.ndarray, table: ElementTable) -> None:

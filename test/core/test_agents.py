@@ -337,18 +337,20 @@ def _view_cell_by_cell(grid, row, k, wall):
 def test_voxel_views_equal_the_cell_by_cell_definition():
     """Random grids, bodies (some partly or wholly outside on any axis), headings and sizes;
     the views written into contiguous and strided outputs from contiguous and strided grids
-    (the kernel copies each column's run of z as one block where its last axis is contiguous)."""
+    (the kernel copies each column's run of z as one block where its last axis is contiguous:
+    two words for a run of 8 to 16 cells, one memcpy otherwise; worlds up to 20 cells high
+    give runs of every length from 1 to 21)."""
     from cellworld_ros.core.kernels import agents as kernel
     rng = np.random.default_rng(30)
     for trial in range(300):
-        shape = tuple(int(n) for n in rng.integers(1, 12, 3))
+        shape = tuple(int(n) for n in rng.integers(1, 21, 3))
         grid = rng.integers(1, 250, shape).astype(np.uint8)
         row = np.zeros((1, kernel.COLUMNS), np.int64)
         for c, n in enumerate(shape):
             row[0, kernel.X + c] = rng.integers(-4, n + 4)
             row[0, kernel.W + c] = rng.integers(1, 4)
         row[0, kernel.YAW] = rng.integers(0, kernel.ONE)
-        k = int(rng.choice([1, 3, 5, 9, 15]))
+        k = int(rng.choice([1, 3, 5, 9, 15, 17, 21]))
         expected = _view_cell_by_cell(grid, row[0], k, 255)
         strided_grid = np.repeat(grid, 2, axis=2)[:, :, ::2]  # the same cells, z stride 2
         for source in (grid, strided_grid):

@@ -146,3 +146,29 @@ def assert_local(sim, steps=200, elements=(1, 2, 4, 5)):
         sim.step()
         for element in elements:
             assert not ((sim.world.grid == element) & ~_dilate(before == element)).any()
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 1), (32, 32, 16), (64, 64, 16), (65, 64, 17)],
+                         ids=["one cell", "one chunk (counted on the calling thread)",
+                              "exactly one chunk", "several chunks (the parallel count)"])
+def test_cells_are_counted_per_element_on_either_side_of_the_chunk(table, shape):
+    grid = np.random.default_rng(3).integers(0, 256, shape).astype(np.uint8)
+    want = np.bincount(grid.ravel(), minlength=256)[:table.size]
+    np.testing.assert_array_equal(count_elements(grid, table.size), want)
+
+
+def test_reactions_book_from_per_group_or_one_group_counts_and_refuse_short_ones(table):
+    from cellworld_ros.core.ledger import Ledger
+    consumes, produces = table.reaction_consumes, table.reaction_produces
+    reactions = consumes.shape[0]
+    counts = np.arange(3 * reactions, dtype=np.int64).reshape(3, reactions)
+    per_group, one_group = (Ledger.opened_on(np.zeros((2, 2, 2), np.uint8), table.size)
+                            for _ in range(2))
+    per_group.record_reactions(counts, consumes, produces)
+    one_group.record_reactions(counts.sum(axis=0), consumes, produces)
+    fired = counts.sum(axis=0)
+    np.testing.assert_array_equal(per_group.consumed, fired @ consumes)
+    np.testing.assert_array_equal(per_group.produced, fired @ produces)
+    np.testing.assert_array_equal(one_group.consumed, per_group.consumed)
+    with pytest.raises(ValueError, match="do not cover"):
+        per_group.record_reactions(counts[:, :reactions - 1], consumes, produces)

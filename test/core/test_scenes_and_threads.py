@@ -61,3 +61,31 @@ def test_numba_uses_the_openmp_threading_layer(table):
     sim = Simulation(build_world(load_scene(SCENES / "empty_box.yaml"), table), table)
     sim.step()
     assert threading_layer() == "omp"
+
+
+def test_threads_for_gives_a_small_grid_one_thread_and_gives_the_count_back():
+    from cellworld_ros.core.jit import PARALLEL_MIN_CELLS, max_threads, set_threads, threads, \
+        threads_for
+    if max_threads() < 2:
+        pytest.skip("needs two threads")
+    set_threads(2)
+    try:
+        with threads_for(PARALLEL_MIN_CELLS - 1):
+            assert threads() == 1
+        assert threads() == 2
+        with threads_for(PARALLEL_MIN_CELLS):
+            assert threads() == 2  # a large grid keeps the caller's count
+        with pytest.raises(KeyError), threads_for(10):
+            raise KeyError("raised inside")
+        assert threads() == 2, "an exception inside gives the count back too"
+        set_threads(1)
+        with threads_for(10):
+            assert threads() == 1
+        assert threads() == 1
+        set_threads(2)
+        block = threads_for(10)
+        with block, pytest.raises(RuntimeError, match="entered already"), block:
+            pass
+        assert threads() == 2, "the refused entry leaves the count to the first one's exit"
+    finally:
+        set_threads(max_threads())

@@ -24,7 +24,8 @@ import numpy as np
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from ..jit import jit, jit_step
+from ..jit import jit, jit_inline, jit_step
+from .words import load_word, store_word
 
 #: Fixed-point unit: one cell of progress, one full turn of yaw.
 ONE = 65536
@@ -471,6 +472,21 @@ def _copy_bytes(typingctx, dst, dst_at, src, src_at, count):
     return types.void(dst, types.intp, src, types.intp, types.intp), codegen
 
 
+@jit_inline
+def _copy_run(dst, dst_at, src, src_at, count) -> None:
+    """:func:`_copy_bytes`, where a run of 8 to 16 bytes (a view's column in a small world)
+    is two unaligned words, overlapping where it is shorter than 16: a call of memcpy per
+    column cost more than the column."""
+    if 8 <= count <= 16:
+        last = count - 8
+        head = load_word(src, src_at)
+        tail = load_word(src, src_at + last)
+        store_word(dst, dst_at, head)
+        store_word(dst, dst_at + last, tail)
+    else:
+        _copy_bytes(dst, dst_at, src, src_at, count)
+
+
 @jit
 def observe_voxels(grid, ints, a: int, k: int, wall: int, out) -> None:
     """The k x k x k cells around agent ``a`` into ``out`` (uint8), axes (forward, left, up),
@@ -502,8 +518,8 @@ def observe_voxels(grid, ints, a: int, k: int, wall: int, out) -> None:
             if 0 <= i < nx and 0 <= j < ny:
                 z = ck - half + w0
                 if contiguous:
-                    _copy_bytes(out, u * vs[0] + v * vs[1] + w0, grid,
-                                i * gs[0] + j * gs[1] + z, run)
+                    _copy_run(out, u * vs[0] + v * vs[1] + w0, grid,
+                              i * gs[0] + j * gs[1] + z, run)
                 else:
                     for w in range(run):
                         out[u, v, w0 + w] = grid[i, j, z + w]

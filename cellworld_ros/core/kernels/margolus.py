@@ -763,6 +763,14 @@ def step_worker(grid, offsets, key, tables, stable, dirty, use_stable, counts, p
     # tiles on z that changes touched in the current column of tiles (_touch; cleared by
     # _flag_touched, and not read at all without the settled-tile cache)
     touched = np.zeros(stable.shape[2], dtype=np.uint16)
+    if workers == 1:
+        # every group in order, as the counters below would hand them out, without them; a
+        # group past the last column of tiles has none (a small world has fewer columns than
+        # groups, and the batch steps many small worlds)
+        for g in range(min(GROUPS, stable.shape[0] * stable.shape[1])):
+            _step_group(flat, leftover, touched, g, stable, dirty, use_stable, offsets,
+                        grid.shape, key, tables, counts, paths)
+        return
     for k in range(workers):
         share = (worker + k) % workers
         lo, hi = _share(share, workers)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from ..jit import jit_inline, jit_parallel
+from ..jit import jit, jit_inline, jit_parallel
 
 #: Words (8 bytes) per chunk of the digest.
 CHUNK_WORDS = 8192
@@ -72,18 +72,61 @@ def chunk_digests(words, out) -> None:
                 out[k, 0], out[k, 1] = h1, h2
 
 
+@jit_inline
+def _count_run(flat, lo: int, hi: int, lanes) -> None:
+    """Add the ids of ``flat[lo:hi]`` to ``lanes`` (4, 256): four interleaved histograms, so
+    that runs of one id do not wait on one counter."""
+    for i in range(lo, hi):
+        lanes[i & 3, flat[i]] += 1
+
+
+@jit_inline
+def _total_ids(partial, size: int, out) -> None:
+    """``out[e]``: the counts of id e over every chunk and lane of ``partial``."""
+    for e in range(size):
+        total = 0
+        for c in range(partial.shape[0]):
+            for lane in range(4):
+                total += partial[c, lane, e]
+        out[e] = total
+
+
 @jit_parallel
 def count_ids(flat, size, out) -> None:
     """Cells per id of ``flat`` (uint8) into ``out`` (int64, ``size``)."""
     chunks = (flat.size + COUNT_CHUNK - 1) // COUNT_CHUNK
-    # four interleaved histograms per chunk: runs of one id do not wait on one counter
     partial = np.zeros((chunks, 4, 256), dtype=np.int64)
     for c in prange(chunks):
-        for i in range(c * COUNT_CHUNK, min(flat.size, (c + 1) * COUNT_CHUNK)):
-            partial[c, i & 3, flat[i]] += 1
-    for e in range(size):
-        total = 0
-        for c in range(chunks):
-            for lane in range(4):
-                total += partial[c, lane, e]
-        out[e] = total
+        _count_run(flat, c * COUNT_CHUNK, min(flat.size, (c + 1) * COUNT_CHUNK), partial[c])
+    _total_ids(partial, size, out)
+
+
+@jit
+def count_ids_serial(flat, size, out) -> None:
+    """:func:`count_ids` on the calling thread: for a grid of one chunk, where starting the
+    parallel loop costs more than the count (an env's reset counts its new world)."""
+    partial = np.zeros((1, 4, 256), dtype=np.int64)
+    _count_run(flat, 0, flat.size, partial[0])
+    _total_ids(partial, size, out)
+
+
+@jit_inline
+def _book_reactions(counts, consumes, produces, consumed, produced) -> None:
+    """A step's reactions on the ledger: ``counts[g, r]`` firings of reaction r by group g,
+    each turning the cells ``consumes[r]`` (per id) into ``produces[r]``, added to
+    ``consumed`` and ``produced`` in place (in integers: ``fired @ consumes``)."""
+    for r in range(consumes.shape[0]):
+        fired = 0
+        for g in range(counts.shape[0]):
+            fired += counts[g, r]
+        if fired:
+            for e in range(consumes.shape[1]):
+                consumed[e] += fired * consumes[r, e]
+                produced[e] += fired * produces[r, e]
+
+
+@jit
+def book_reactions(counts, consumes, produces, consumed, produced) -> None:
+    """:func:`_book_reactions` from Python (one call: a small world's step is tens of
+    microseconds, and summing the counts with NumPy first cost several)."""
+    _book_reactions(counts, consumes, produces, consumed, produced)
