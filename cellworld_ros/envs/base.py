@@ -27,7 +27,7 @@ from ..core.jit import threads_for
 from ..render.camera import Camera, Intrinsics, Pose, framing
 from ..render.mount import mounted_poses
 from ..render.renderers import make_renderer
-from ..render.traversal import BatchRenderer
+from ..render.traversal import BatchRenderer, cameras_in_cells
 from ..render.scene import VoxelScene
 from ..ros.paths import config_dir
 from . import terrain
@@ -158,9 +158,13 @@ class CellworldEnv(gymnasium.Env):
         self.goal: tuple[tuple[int, int, int], tuple[int, int, int]] | None = None
         self._renderer = None
         self._camera_renderer: BatchRenderer | None = None  # the mounted cameras'
-        # per agent: its body's cells and heading (row columns X to YAW) and the camera pose
-        # they give (mounted_poses), kept while the body stays put
+        # which of the camera's (rgb, depth, labels) are observed
+        self._camera_wanted = tuple(key in observations for key in ("rgb", "depth", "labels"))
+        # per agent: its body's cells and heading (row columns X to YAW) and the camera they
+        # give, in cells (mounted_poses, then cameras_in_cells), kept while the body stays put
         self._poses: dict[int, tuple[tuple, np.ndarray, np.ndarray]] = {}
+        # per agent: info()'s carried counts and tool summary, with the rows they came from
+        self._infos_kept: dict[int, tuple[tuple, dict[str, int], str | None]] = {}
         self._episode = 0
         self._steps = 0
         self._score = np.zeros(agents)
@@ -183,7 +187,8 @@ class CellworldEnv(gymnasium.Env):
         """Agent 0's :meth:`_scores` in every world of a vector (one agent per world, world b
         in ``batch``'s slot b: :class:`~cellworld_ros.core.batch.Batch`), where ``goals[b]``
         is world b's goal box and ``previous[b]`` its last score. Tasks replace this world by
-        world fallback with arrays over the batch; the numbers must be the same."""
+        world fallback with arrays over the batch; the numbers must be the same (the vector
+        keeps them as float64, as the single env's scores are)."""
         scores = np.empty(len(envs), np.float64)
         for b, env in enumerate(envs):
             env._score = previous[b:b + 1].copy()  # the vector keeps the scores meanwhile
@@ -252,11 +257,15 @@ class CellworldEnv(gymnasium.Env):
     def _act(self, actions: Sequence) -> None:
         """The first half of :meth:`advance`: the agents' actions for the next step."""
         self._need_reset()
-        codes = np.array([self._action_code(a) for a in actions], dtype=np.int64)
-        if codes.shape != (self.n_agents,):
-            msg = f"{self.task}: need {self.n_agents} actions, one per agent, got {len(codes)}"
+        codes = [self._action_code(a) for a in actions]  # each checked, ValueError naming it
+        rows = self.sim.world.agents.ints
+        if len(codes) != self.n_agents or rows.shape[0] != self.n_agents:
+            msg = (f"{self.task}: need {self.n_agents} actions, one per agent, got "
+                   f"{len(codes)} (the world holds {rows.shape[0]} bodies)")
             raise ValueError(msg)
-        self.sim.act_all(codes)
+        # straight into the agents' rows (Simulation.act_all's checks, done above per action,
+        # cost more than the step's agents' turn)
+        rows[:, bodies.kernel.ACTION] = codes
 
     def _stepped(self) -> tuple[np.ndarray, bool, bool]:
         """The second half of :meth:`advance`, once the world stepped (here or in a batch,
@@ -290,7 +299,8 @@ class CellworldEnv(gymnasium.Env):
         """The camera's part of :meth:`observe` (``rgb``, ``depth``, ``labels``, those
         observed): empty without them."""
         obs: dict[str, Any] = {}
-        if CAMERA_OBSERVATIONS & set(self.observations):
+        want = self._camera_wanted
+        if any(want):
             # the batch renderer with a batch of one: the camera's pose straight from the
             # agent's row, and the frame kept where neither the grid nor the pose changed
             # (each frame the traversal renderer's of the mounted camera, bit for bit)
@@ -301,31 +311,39 @@ class CellworldEnv(gymnasium.Env):
             rows = w.agents.ints[a:a + 1]
             body = (rows[0, :bodies.kernel.YAW + 1].tobytes(), w.voxel_size, w.origin)
             kept = self._poses.get(a)
-            if kept is None or kept[0] != body:
-                kept = self._poses[a] = (body, *mounted_poses(rows, w.voxel_size, w.origin))
-            _, positions, rotations = kept
+            if kept is None or kept[0] != body:  # the camera in cells, kept while it stays
+                poses = mounted_poses(rows, w.voxel_size, w.origin)
+                kept = self._poses[a] = (body, *cameras_in_cells(*poses, w.origin, w.voxel_size))
+            _, cams, rots = kept
             with threads_for(w.grid.size):
-                rgb, depth, labels = self._camera_renderer.render(
-                    w.grid[None], positions, rotations, self.camera, w.origin, w.voxel_size,
-                    self.table.colors)
-            if "rgb" in self.observations:
+                rgb, depth, labels = self._camera_renderer.render_cells(
+                    w.grid[None], cams, rots, self.camera, self.table.colors, want=want)
+            if rgb is not None:
                 obs["rgb"] = rgb[0]
-            if "depth" in self.observations:
+            if depth is not None:
                 # no hit (+inf) reads as the farthest depth the space allows
-                obs["depth"] = np.minimum(depth[0], self._max_depth).astype(np.float32)
-            if "labels" in self.observations:
+                obs["depth"] = np.minimum(depth[0], self._max_depth)
+            if labels is not None:
                 obs["labels"] = labels[0]
         return obs
 
     def info(self, index: int) -> dict[str, Any]:
-        # from the agent's rows, not a whole AgentState (a step's Python adds up)
+        # from the agent's rows, not a whole AgentState (a step's Python adds up); what it
+        # carries and its last tool's summary kept while those rows read the same
         agents = self.sim.world.agents
         a = agents.index(self.names[index])
+        key = (agents.carried[a].tobytes(), agents.tool[a].tobytes(),
+               agents.ints[a, bodies.kernel.TOOL:bodies.kernel.TOOL_CELLS + 1].tobytes())
+        kept = self._infos_kept.get(a)
+        if kept is None or kept[0] != key:
+            tool = bodies.last_tool_of(agents, a, self._names)
+            kept = self._infos_kept[a] = (key, bodies.carried_of(agents, a, self._names),
+                                          None if tool is None else tool.summary())
+        _, carried, summary = kept
         info = {"success": self._success, "score": float(self._score[index]),
-                "step": self._steps, "carried": bodies.carried_of(agents, a, self._names)}
-        tool = bodies.last_tool_of(agents, a, self._names)
-        if tool is not None:
-            info["tool"] = tool.summary()
+                "step": self._steps, "carried": dict(carried)}  # the caller's own dict
+        if summary is not None:
+            info["tool"] = summary
         return info
 
     # -- helpers -------------------------------------------------------------------------------
@@ -343,7 +361,7 @@ class CellworldEnv(gymnasium.Env):
             raise ValueError(msg)
         return int(action)
 
-    @property
+    @functools.cached_property
     def _max_depth(self) -> float:
         """The world's diagonal in metres: no ray inside the box is longer."""
         return float(np.linalg.norm(self.world_shape)) * VOXEL_SIZE

@@ -33,7 +33,7 @@ def fill(grid: np.ndarray, lo, hi, element: int) -> None:
 def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
           element: int) -> None:
     """A cone of ``element`` on the ground: ``height`` cells at ``centre``, none beyond
-    ``radius`` (cells). Only vacuum is filled."""
+    ``radius`` (cells), cut at the world's sides and top. Only vacuum is filled."""
     nx, ny, _ = grid.shape
     # only the columns within the radius can rise (an env reset draws a few mounds)
     reach = int(np.ceil(radius))
@@ -45,9 +45,10 @@ def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
     # the cone's heights over its whole square, cut where the world's edge clips it
     tops = _cone(radius, height, reach)[x0 - cx + reach:x1 - cx + reach,
                                         y0 - cy + reach:y1 - cy + reach]
-    for k in range(height):
-        layer = grid[x0:x1, y0:y1, FLOOR + k]
-        layer[(tops > k) & (layer == 0)] = element
+    # every layer at once (a reset draws a few mounds, and NumPy's calls per layer added up)
+    layers = grid[x0:x1, y0:y1, FLOOR:FLOOR + height]
+    rises = tops[:, :, None] > np.arange(layers.shape[2])
+    layers[rises & (layers == 0)] = element
 
 
 @functools.lru_cache(maxsize=64)

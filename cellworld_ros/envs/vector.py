@@ -33,14 +33,44 @@ from gymnasium.vector.utils import batch_space, create_empty_array
 
 from ..core import agents as bodies
 from ..core.batch import Batch
-from ..core.jit import threads_for
+from ..core.jit import jit, threads_for
 from ..core.kernels import agents as agent_kernel
 from ..render.mount import mounted_poses
 from ..render.traversal import BatchRenderer
 from .base import CAMERA_OBSERVATIONS, CellworldEnv
 from .tasks import TASKS, BuildEnv, DigEnv, QuenchEnv, TunnelEnv
 
-_TOOL_ACTIONS = (bodies.ACTIONS.index("dig"), bodies.ACTIONS.index("place"))
+
+@jit
+def _book_step(active, actions, scores, task_success, previous, success, steps, time_limit, ints,
+               tool_moved, tool_known, rewards, terminated, truncated, told) -> bool:
+    """A vector step's books, world by world, after the batch stepped the ``active`` worlds
+    (the others reset instead: reward 0, neither flag, their first score in ``previous``):
+    ``scores`` the task's new scores and ``task_success`` its verdict on them; ``previous``,
+    ``success`` and ``steps`` (per world) updated in place, ``rewards``, ``terminated`` and
+    ``truncated`` written. ``told[b]``: world b's last dig or place reads differently now
+    (``tool_moved`` and ``tool_known`` updated): one that moved nothing after one that moved
+    nothing reads the same, carried cells change only by a tool. Returns whether any world is
+    told. One call in place of some twenty NumPy calls over 16 worlds."""
+    anything = False
+    for b in range(active.shape[0]):
+        stepped = active[b]
+        score = scores[b] if stepped else previous[b]
+        done = (success[b] or task_success[b]) if stepped else False
+        steps[b] += stepped
+        rewards[b] = score - previous[b]
+        previous[b] = score
+        success[b] = done
+        terminated[b] = done
+        truncated[b] = not done and steps[b] >= time_limit
+        moved = ints[b, 0, agent_kernel.TOOL_CELLS] > 0
+        tool = actions[b] == agent_kernel.DIG or actions[b] == agent_kernel.PLACE
+        told[b] = stepped and tool and (moved or tool_moved[b] or not tool_known[b])
+        if told[b]:
+            tool_moved[b] = moved
+            tool_known[b] = True
+            anything = True
+    return anything
 
 
 class CellworldVectorEnv(VectorEnv):
@@ -75,8 +105,7 @@ class CellworldVectorEnv(VectorEnv):
         self._scores = np.zeros(num_envs, np.float64)
         self._success = np.zeros(num_envs, np.bool_)
         self._goals = np.zeros((num_envs, 2, 3), np.int64)
-        self._rewards = np.zeros(num_envs, np.float64)
-        self._truncated = np.zeros(num_envs, np.bool_)
+        self._told = np.zeros(num_envs, np.bool_)  # _book_step's: whose tool reads anew
         self._autoreset = np.zeros(num_envs, np.bool_)
         # info["tool"] per world, said again only where it changed; whether it is said and
         # whether that tool moved cells
@@ -165,31 +194,18 @@ class CellworldVectorEnv(VectorEnv):
         views = self._obs.get("voxels")
         self.batch.step(active, sync=False,
                         views=None if views is None else (self._first.voxels_k, views))
-        self._steps += active
         scores = self._first._batch_scores(self._envs, self.batch, self._goals, self._scores)
-        if resets.size:  # a new episode's first score, as _restart set it
-            scores[resets] = self._scores[resets]
-        np.subtract(scores, self._scores, out=self._rewards)
-        self._scores = scores
-        self._success |= self._first._batch_success(scores)
-        if resets.size:
-            self._success[resets] = False
-        self._truncated = ~self._success & (self._steps >= self._first.time_limit)
-        # the worlds whose last dig or place reads differently now: one that moved nothing
-        # after one that moved nothing reads the same (carried changes only by a tool)
-        moved = rows[:, agent_kernel.TOOL_CELLS] > 0
-        told = active & ((actions == _TOOL_ACTIONS[0]) | (actions == _TOOL_ACTIONS[1])) & (
-            moved | self._tool_moved | ~self._tool_known)
-        if told.any():
+        rewards, terminated = np.empty(self.num_envs), np.empty(self.num_envs, np.bool_)
+        truncated, told = np.empty(self.num_envs, np.bool_), self._told
+        if _book_step(active, actions.astype(np.int64, copy=False), scores,
+                      self._first._batch_success(scores), self._scores, self._success,
+                      self._steps, self._first.time_limit, self.batch.ints, self._tool_moved,
+                      self._tool_known, rewards, terminated, truncated, told):
             for b in np.flatnonzero(told):
                 self._tool_text[b] = self._tool_summary(b)
-            self._tool_moved[told] = moved[told]
-            self._tool_known |= told
-        terminated = self._success.copy()
-        self._autoreset = terminated | self._truncated
+        self._autoreset = terminated | truncated
         self._observe(voxels=False)
-        return self._obs, self._rewards.copy(), terminated, self._truncated.copy(), \
-            self._infos()
+        return self._obs, rewards, terminated, truncated, self._infos()
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         if self.render_mode != "rgb_array":
@@ -259,10 +275,16 @@ class CellworldVectorEnv(VectorEnv):
         every = self._everywhere
         carried = self.batch.carried[:, 0]
         per_element: dict[str, np.ndarray] = {}
-        for e in np.flatnonzero(carried.any(axis=0)):
-            name = self._names[int(e)]
-            per_element[name] = carried[:, e].copy()
-            per_element[f"_{name}"] = carried[:, e] != 0
+        present = np.flatnonzero(carried.any(axis=0))
+        if present.size:
+            # the elements carried anywhere, as rows of one copy (a few NumPy calls, not a
+            # few per element)
+            counts = carried[:, present].T.copy()
+            held = counts != 0
+            for row, e in enumerate(present.tolist()):
+                name = self._names[e]
+                per_element[name] = counts[row]
+                per_element[f"_{name}"] = held[row]
         infos = {"success": self._success.copy(), "_success": every.copy(),
                  "score": self._scores.copy(), "_score": every.copy(),
                  "step": self._steps.copy(), "_step": every.copy(),

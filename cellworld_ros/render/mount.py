@@ -63,6 +63,9 @@ def base_link(lo_cell, size, yaw: float, voxel_size: float, origin) -> tuple[np.
 #: orientation, its rotation matrix); see the module's doc.
 _MOUNTS: dict = {}
 _MOUNTS_KEPT = 4096
+#: (fixed-point yaw, w, d, h, voxel size) of an agent's row -> (the turned offset as floats,
+#: the rotation matrix) of _mount: :func:`mounted_poses`' lookup, one per row
+_ROW_MOUNTS: dict = {}
 
 
 def _mount(yaw: float, size, front, voxel_size: float, offset_position, offset_orientation
@@ -118,15 +121,25 @@ def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarr
         raise ValueError(msg)
     voxel = float(voxel_size)
     ox, oy, oz = (float(v) for v in origin)
-    positions = np.empty((rows.shape[0], 3))
-    rotations = np.empty((rows.shape[0], 3, 3))
-    columns = (kernel.X, kernel.Y, kernel.Z, kernel.W, kernel.D, kernel.H, kernel.YAW)
-    for b, (x, y, z, w, d, h, fixed) in enumerate(rows[:, columns].tolist()):
-        front = _FRONTS[kernel.front_quadrant(fixed)]
-        turned, _, rotations[b] = _mount(yaw_from_fixed(fixed), (w, d, h), front, voxel, None,
+    positions, rotations = [], []
+    # plain Python over the rows as lists (a NumPy index per value costs more than the
+    # arithmetic), the mount looked up by the row's own integers: a camera env computes this
+    # every step its agent moves, the vector for every world
+    for x, y, z, w, d, h, fixed in rows[:, kernel.X:kernel.YAW + 1].tolist():
+        key = (fixed, w, d, h, voxel)
+        mount = _ROW_MOUNTS.get(key)
+        if mount is None:
+            front = _FRONTS[kernel.front_quadrant(fixed)]
+            turned, _, rotation = _mount(yaw_from_fixed(fixed), (w, d, h), front, voxel, None,
                                          None)
+            if len(_ROW_MOUNTS) >= _MOUNTS_KEPT:
+                _ROW_MOUNTS.clear()
+            mount = _ROW_MOUNTS[key] = (tuple(turned.tolist()), rotation)
+        (tx, ty, tz), rotation = mount
         # _centre's arithmetic on Python floats, as mounted_pose does (the same IEEE
         # operations without numpy's cost per call), then the turned offset
-        positions[b] = (ox + voxel * (x + w / 2) + turned[0], oy + voxel * (y + d / 2) + turned[1],
-                        oz + voxel * z + turned[2])
-    return positions, rotations
+        positions.append((ox + voxel * (x + w / 2) + tx, oy + voxel * (y + d / 2) + ty,
+                          oz + voxel * z + tz))
+        rotations.append(rotation)
+    return (np.array(positions, np.float64).reshape(-1, 3),
+            np.array(rotations, np.float64).reshape(-1, 3, 3))

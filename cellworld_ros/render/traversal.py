@@ -532,7 +532,7 @@ KEEP, COMPARE, DERIVE = 0, 1, 2
 
 @jit
 def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed, known,
-             compare, cams, rots, seen_cams, seen_rots, fresh, todo) -> None:
+             compare, cams, rots, seen_cams, seen_rots, fresh, todo, first, stride) -> None:
     """Bring each world's derived data (skip field, box of matter, summed-volume table where
     ``sums`` holds one per world, shadow bytes) up to date with its grid, as ``check[b]`` says
     (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE without ``compare`` or where ``known[b]`` is
@@ -541,11 +541,12 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
     in order; ``shadows`` are flat too). ``changed[b]``: they were derived anew. ``todo[b]``:
     the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
     ``rots[b]``) other than the one seen last (``seen_cams[b]``, ``seen_rots[b]``, then set to
-    it). One serial function of plain loops: for a small world this takes microseconds (the
-    few NumPy calls it replaces cost as much), and every helper or parallel loop would add
-    to the renderer's cold compile."""
+    it). Worlds ``first``, ``first + stride``, ... only (:func:`_prepare_on_loop`'s shares).
+    One serial function of plain loops: for a small world this takes microseconds (the few
+    NumPy calls it replaces cost as much), and every helper would add to the renderer's cold
+    compile."""
     cells = flat.shape[1]
-    for b in range(grids.shape[0]):
+    for b in range(first, grids.shape[0], stride):
         how = check[b]
         if (how == COMPARE and not compare) or not known[b]:
             how = DERIVE
@@ -580,6 +581,17 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
             _summed_volume(grids[b], sums[b])
 
 
+@jit_parallel
+def _prepare_on_loop(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed,
+                     known, compare, cams, rots, seen_cams, seen_rots, fresh, todo,
+                     shares) -> None:
+    """:func:`_prepare` on ``shares`` threads of numba's parallel loop, each world on one (the
+    loop of :func:`_render_on_loop`'s callers: a vector's worlds)."""
+    for share in prange(shares):
+        _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed,
+                 known, compare, cams, rots, seen_cams, seen_rots, fresh, todo, share, shares)
+
+
 def spread_rows(h: int) -> np.ndarray:
     """The rows 0 .. h - 1 (of pixels or of tiles) in bit-reversed order: any run of
     consecutive entries samples the whole image evenly, so that every share of rows a thread
@@ -607,7 +619,8 @@ class BatchRenderer:
     camera did not move either gives its last frame again. Frame b equals :class:`TraversalRenderer`'s of world b,
     bit for bit. Like the renderers, for one thread.
 
-    ``parallel_loop``: share a frame's work out on numba's parallel loop instead of a pool of
+    ``parallel_loop``: share a frame's work (and, for several worlds, bringing their derived
+    data up to date, a world to a thread) out on numba's parallel loop instead of a pool of
     threads (:mod:`~cellworld_ros.core.shares`), for a caller that steps its worlds with one
     (the batch's step): the loop's threads spin for a while after each loop, and a pool
     thread then finds no free core."""
@@ -632,9 +645,12 @@ class BatchRenderer:
         self._sums = np.zeros((count, *((n + 1 for n in cells) if self._compare else (1, 1, 1))),
                               np.int32)
         self._shadows = np.zeros(shape, np.uint8)
+        self._flat_shadows = self._shadows.reshape(count, -1)  # as _prepare takes them
         self._changed = np.zeros(count, np.bool_)
         self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
         self._todo = np.zeros(count, np.bool_)  # the frames to draw
+        self._compare_all = np.full(count, COMPARE, np.int8)  # render_cells' checks (read only)
+        self._only_world, self._no_world = np.zeros(1, np.int64), np.zeros(0, np.int64)
         self._frames = None  # (rgb, depth, labels) of the last frames, where kept
         self._seen = None  # what they were rendered with: intrinsics, colours
         self._seen_cams = np.zeros((count, 3))  # and from: each world's camera, in cells
@@ -663,60 +679,72 @@ class BatchRenderer:
         ``rotations`` (B, 3, 3: the optical axes' world directions as columns). Output arrays
         given are written in place."""
         grids = np.asarray(grids)
-        if grids.ndim != 4 or grids.dtype != np.uint8:
-            msg = f"grids must be a (B, nx, ny, nz) uint8 array, got {grids.dtype} {grids.shape}"
-            raise ValueError(msg)
-        count = grids.shape[0]
-        positions = np.asarray(positions, np.float64)
-        rotations = np.asarray(rotations, np.float64)
-        if positions.shape != (count, 3) or rotations.shape != (count, 3, 3):
-            msg = (f"need one camera per world ({count}): positions (B, 3) and rotations "
-                   f"(B, 3, 3), got {positions.shape} and {rotations.shape}")
-            raise ValueError(msg)
-        voxel = float(voxel_size)
-        origin = np.asarray(origin, np.float64)
-        cams = (positions - origin) / voxel
-        rots = rotations / voxel  # world metres -> cells
-        check = np.full(count, COMPARE, np.int8)
-        return self._render_cells(grids, cams, rots, check, intrinsics, colors, rgb, depth,
-                                  labels)
+        _check_cameras(grids, positions, rotations, "positions")
+        cams, rots = cameras_in_cells(positions, rotations, origin, voxel_size)
+        return self.render_cells(grids, cams, rots, intrinsics, colors, rgb, depth, labels)
+
+    def render_cells(self, grids: np.ndarray, cams: np.ndarray, rots: np.ndarray,
+                     intrinsics: Intrinsics, colors: np.ndarray, rgb: np.ndarray | None = None,
+                     depth: np.ndarray | None = None, labels: np.ndarray | None = None,
+                     want: tuple[bool, bool, bool] = (True, True, True)
+                     ) -> tuple[np.ndarray | None, ...]:
+        """:meth:`render` with the cameras already in cells (:func:`cameras_in_cells`: a
+        caller whose cameras stay put keeps them) and without its checks; ``want``: which of
+        (rgb, depth, labels) to give (None for the others: no copy of a frame not used)."""
+        _check_cameras(grids, cams, rots, "cams", np.float64)
+        if self._shape != grids.shape:
+            self._allocate(grids.shape)
+        return self._render_cells(grids, cams, rots, self._compare_all, intrinsics, colors, rgb,
+                                  depth, labels, want)
 
     def _render_cells(self, grids, cams, rots, check, intrinsics, colors, rgb=None, depth=None,
-                      labels=None):
-        """:meth:`render` with cameras in cells; ``check[b]`` as :func:`_prepare` takes it
-        (COMPARE where the data are not held becomes DERIVE)."""
+                      labels=None, want=(True, True, True)):
+        """:meth:`render_cells`, ``check[b]`` as :func:`_prepare` takes it (COMPARE where the
+        data are not held becomes DERIVE)."""
         count = grids.shape[0]
         if self._shape != grids.shape:
             self._allocate(grids.shape)
         k = intrinsics
-        colors = np.ascontiguousarray(colors, np.float32)
         # the last frames are kept (small worlds): a world whose grid and camera did not
-        # change keeps its own, unless the frame's size or the colours changed
+        # change keeps its own, unless the frame's size or the colours changed (the colours
+        # as given compared as bytes, and their float32 copy kept: converting them and
+        # np.array_equal each cost a microsecond or more a frame)
+        colors = np.asarray(colors)
+        given = (colors.dtype, colors.shape, colors.tobytes())
         seen = self._seen
-        fresh = not self._compare or seen is None or not (
-            (seen[0] is k or seen[0] == k) and seen[1].shape == colors.shape
-            and np.array_equal(seen[1], colors))
-        if self._compare and fresh:
-            self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
-                            np.empty((count, k.height, k.width), np.float32),
-                            np.empty((count, k.height, k.width), np.uint8))
-            self._seen = (k, colors.copy())
+        fresh = seen is None or not ((seen[0] is k or seen[0] == k) and seen[1] == given)
+        if fresh:
+            self._seen = (k, given, np.ascontiguousarray(colors, np.float32).copy())
+            if self._compare:
+                self._frames = (np.empty((count, k.height, k.width, 3), np.uint8),
+                                np.empty((count, k.height, k.width), np.float32),
+                                np.empty((count, k.height, k.width), np.uint8))
+        colors = self._seen[2]
+        fresh = fresh or not self._compare
         todo = self._todo
         flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
-        _prepare(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._sums,
-                 self._shadows.reshape(count, -1), check, self._changed, self._known,
-                 self._compare, cams, rots, self._seen_cams, self._seen_rots, fresh, todo)
+        args = (grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._sums,
+                self._flat_shadows, check, self._changed, self._known,
+                self._compare, cams, rots, self._seen_cams, self._seen_rots, fresh, todo)
+        # on numba's thread count of the calling thread, as a parallel kernel would be
+        available = threads()
+        if self.parallel_loop and min(available, count) > 1:
+            _prepare_on_loop(*args, min(available, count))
+        else:
+            _prepare(*args, 0, 1)
         if self._compare:
             out = self._frames
         else:
             out = (_or_new(rgb, (count, k.height, k.width, 3), np.uint8),
                    _or_new(depth, (count, k.height, k.width), np.float32),
                    _or_new(labels, (count, k.height, k.width), np.uint8))
-        worlds = np.flatnonzero(todo)
+        if count == 1:  # its index without a NumPy call
+            worlds = self._only_world if todo[0] else self._no_world
+        else:
+            worlds = np.flatnonzero(todo)
         if worlds.size:
             jobs = self._jobs(worlds, -(-k.height // TILE))
-            # on numba's thread count of the calling thread, as a parallel kernel would be
-            shares = min(threads(), jobs.shape[0])
+            shares = min(available, jobs.shape[0])
             args = (flat, grids.shape[2], grids.shape[3], self._coarse, COARSE_SHIFT,
                     self._boxes, self._sums, self._shadows, cams, rots, jobs, k.f, k.cx, k.cy,
                     LIGHT, colors, self._table, BACKGROUND, *out, new_counter())
@@ -729,7 +757,35 @@ class BatchRenderer:
         # the kept frames stay the renderer's: the caller gets its own copy
         given = (rgb, depth, labels)
         return tuple(_or_new(mine if g is None else g, mine.shape, mine.dtype, copy_of=mine)
-                     for g, mine in zip(given, out))
+                     if wanted else None for g, mine, wanted in zip(given, out, want))
+
+
+def _check_cameras(grids, positions, rotations, name: str, dtype=None) -> None:
+    """ValueError unless ``grids`` is (B, nx, ny, nz) uint8 and ``positions`` and
+    ``rotations`` are one camera per world ((B, 3), (B, 3, 3); C-contiguous ``dtype`` where
+    given: arrays the kernels read as they are)."""
+    if not isinstance(grids, np.ndarray) or grids.ndim != 4 or grids.dtype != np.uint8:
+        msg = f"grids must be a (B, nx, ny, nz) uint8 array, got {np.asarray(grids).dtype} " \
+              f"{np.shape(grids)}"
+        raise ValueError(msg)
+    count = grids.shape[0]
+    shapes = (np.shape(positions), np.shape(rotations))
+    typed = dtype is None or all(isinstance(a, np.ndarray) and a.dtype == dtype
+                                 and a.flags.c_contiguous for a in (positions, rotations))
+    if shapes != ((count, 3), (count, 3, 3)) or not typed:
+        msg = (f"need one camera per world ({count}): {name} (B, 3) and rotations (B, 3, 3)"
+               f"{'' if dtype is None else f' {np.dtype(dtype)}, C-contiguous'}, got "
+               f"{shapes[0]} and {shapes[1]}")
+        raise ValueError(msg)
+
+
+def cameras_in_cells(positions: np.ndarray, rotations: np.ndarray, origin, voxel_size: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Cameras at ``positions`` (B, 3, metres) with ``rotations`` (B, 3, 3) in the grid's
+    cells: the positions from the grid's corner ``origin``, both scaled by ``voxel_size``."""
+    voxel = float(voxel_size)
+    cams = (np.asarray(positions, np.float64) - np.asarray(origin, np.float64)) / voxel
+    return cams, np.asarray(rotations, np.float64) / voxel  # world metres -> cells
 
 
 def _or_new(array, shape, dtype, copy_of=None) -> np.ndarray:
@@ -761,12 +817,11 @@ class TraversalRenderer:
         key = (pose, tuple(float(v) for v in origin), float(voxel_size))
         made = self._cameras.get(key)
         if made is None:
-            voxel = float(voxel_size)
-            cam = (np.asarray(pose.position, np.float64) - np.asarray(origin, np.float64)) / voxel
-            rot = np.ascontiguousarray(pose.rotation() / voxel)  # world metres -> cells
             if len(self._cameras) >= 256:  # a moving camera: keep the recent ones only
                 self._cameras.clear()
-            made = self._cameras[key] = (cam[None], rot[None])
+            made = self._cameras[key] = cameras_in_cells(
+                np.asarray(pose.position, np.float64)[None], pose.rotation()[None], origin,
+                voxel_size)
         return made
 
     def render(self, scene: VoxelScene, camera: Camera) -> Frame:

@@ -89,3 +89,33 @@ def test_refusals_name_the_bad_value():
     pz.reset(seed=0)
     with pytest.raises(ValueError, match=r"missing \['agent_1'\]"):
         pz.step({"agent_0": 0})
+
+
+@pytest.mark.parametrize("observations", [("depth",), ("labels",), ("rgb", "depth", "labels")],
+                         ids="+".join)
+def test_camera_observations_are_the_mounted_cameras_frames(observations):
+    """Each camera image observed is the frame of the agent's mounted camera from a renderer
+    that keeps nothing (the env keeps its camera in cells per body position, its renderer the
+    derived data and the last frame, and copies out only the images observed)."""
+    from cellworld_ros.render.camera import Camera
+    from cellworld_ros.render.mount import mounted_pose
+    from cellworld_ros.render.scene import VoxelScene
+    from cellworld_ros.render.traversal import TraversalRenderer
+    env = gymnasium.make(env_id("Dig"), observations=observations).unwrapped
+    obs, _ = env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for t in range(40):
+        w = env.sim.world
+        camera = Camera(env.camera, mounted_pose(env.sim.agent("agent"), w.voxel_size, w.origin))
+        want = TraversalRenderer().render(
+            VoxelScene(w.grid.copy(), w.origin, w.voxel_size, env.table.colors), camera)
+        assert sorted(obs) == sorted(observations)
+        if "rgb" in obs:
+            np.testing.assert_array_equal(obs["rgb"], want.rgb, err_msg=f"step {t}")
+        if "depth" in obs:
+            assert obs["depth"].dtype == np.float32
+            np.testing.assert_array_equal(obs["depth"], np.minimum(want.depth, env._max_depth),
+                                          err_msg=f"step {t}")
+        if "labels" in obs:
+            np.testing.assert_array_equal(obs["labels"], want.labels, err_msg=f"step {t}")
+        obs, *_ = env.step(int(rng.integers(10)) if t % 5 else 0)  # some steps stand still

@@ -94,11 +94,16 @@ def _assert_obs_equal(batch: dict, i: int, single: dict, where: str) -> None:
             np.testing.assert_array_equal(batch[key][i], value, err_msg=f"{where}: {key}")
 
 
-@pytest.mark.parametrize(("task", "observations"), [("Dig", ("voxels", "state")),
-                                                     ("Quench", ("rgb", "voxels", "state"))])
-def test_vector_env_matches_single_envs_world_by_world(task, observations):
+@pytest.mark.parametrize(("task", "observations", "dtype"),
+                         [("Dig", ("voxels", "state"), np.int64),
+                          ("Quench", ("rgb", "voxels", "state"), np.int64),
+                          ("Dig", ("depth", "labels"), np.uint8),
+                          ("Tunnel", ("voxels",), np.int32)],
+                         ids=["Dig voxels+state", "Quench rgb+voxels+state",
+                              "Dig depth+labels, uint8 actions", "Tunnel voxels, int32 actions"])
+def test_vector_env_matches_single_envs_world_by_world(task, observations, dtype):
     rng = np.random.default_rng(7)
-    actions = rng.integers(0, 10, size=(STEPS, WORLDS))
+    actions = rng.integers(0, 10, size=(STEPS, WORLDS)).astype(dtype)
     expected = _single_runs(task, actions, observations=observations)
     envs = gymnasium.make_vec(env_id(task), num_envs=WORLDS,
                               vectorization_mode="vector_entry_point",

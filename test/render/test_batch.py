@@ -84,6 +84,31 @@ def test_a_grid_changed_in_place_under_a_new_version_is_rendered_anew(table):
     assert_same(want, frame.rgb, frame.depth, frame.labels, "after the lid")
 
 
+def test_a_frame_is_drawn_anew_when_its_colours_change_even_in_place(table):
+    """The same grid and camera under other colours: new ones, the same ones as floats, and
+    the caller's array changed in place between frames."""
+    grid = sandbox(table)
+    renderer = TraversalRenderer()
+    camera = cameras(Intrinsics(24, 18, 60.0))[0]
+    colors = table.colors.copy()
+    sand = table.id_of("sand")
+    rgb = {}
+    for change in ("first", "as floats", "sand in place", "same again", "back"):
+        if change == "as floats":
+            colors = colors.astype(np.float64)
+        if change == "sand in place":
+            colors[sand] = (10, 200, 30)
+        if change == "back":
+            colors = table.colors
+        frame = renderer.render(VoxelScene(grid, ORIGIN, VOXEL, colors, 1), camera)
+        want = TraversalRenderer().render(VoxelScene(grid.copy(), ORIGIN, VOXEL, colors.copy()),
+                                          camera)
+        assert_same(want, frame.rgb, frame.depth, frame.labels, change)
+        rgb[change] = frame.rgb.copy()
+    assert not np.array_equal(rgb["sand in place"], rgb["as floats"]), "the sand is in view"
+    assert np.array_equal(rgb["back"], rgb["first"])
+
+
 @pytest.mark.parametrize("threads, parallel_loop", [(1, False), (2, False), (2, True)],
                          ids=["one thread", "two, a pool", "two, numba's loop"])
 def test_the_batch_renders_every_world_as_its_own_renderer_would(table, threads,
@@ -153,11 +178,12 @@ def test_mounted_poses_are_bit_for_bit_the_computed_ones(table):
                                      (0.7, (2, 2, 2))]):
         states.append(sim.add_agent(f"a{n}", (2 + 3 * n, 3 + 2 * n, 1), yaw=yaw, size=size))
     rows = np.stack([new_row(s.cells[0], s.size, s.yaw, 0) for s in states])
-    for _ in range(2):  # the second time from the cache
-        positions, rotations = mounted_poses(rows, VOXEL, ORIGIN)
+    # the second time from the cache; then at another voxel size (the cache's key holds it)
+    for voxel in (VOXEL, VOXEL, 0.25):
+        positions, rotations = mounted_poses(rows, voxel, ORIGIN)
         for b, state in enumerate(states):
-            want = reference_pose(state, VOXEL, ORIGIN)
-            pose = mounted_pose(state, VOXEL, ORIGIN)
+            want = reference_pose(state, voxel, ORIGIN)
+            pose = mounted_pose(state, voxel, ORIGIN)
             assert pose == want
             assert positions[b].tolist() == list(want.position)
             assert np.array_equal(rotations[b], want.rotation())
