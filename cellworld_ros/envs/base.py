@@ -27,7 +27,7 @@ from ..core.jit import threads_for
 from ..render.camera import Camera, Intrinsics, Pose, framing
 from ..render.mount import mounted_poses
 from ..render.renderers import make_renderer
-from ..render.traversal import BatchRenderer, cameras_in_cells
+from ..render.traversal import BatchRenderer
 from ..render.scene import VoxelScene
 from ..ros.paths import config_dir
 from . import terrain
@@ -161,7 +161,7 @@ class CellworldEnv(gymnasium.Env):
         # which of the camera's (rgb, depth, labels) are observed
         self._camera_wanted = tuple(key in observations for key in ("rgb", "depth", "labels"))
         # per agent: its body's cells and heading (row columns X to YAW) and the camera they
-        # give, in cells (mounted_poses, then cameras_in_cells), kept while the body stays put
+        # give, in cells (mounted_poses), kept while the body stays put
         self._poses: dict[int, tuple[tuple, np.ndarray, np.ndarray]] = {}
         # per agent: info()'s carried counts and tool summary, with the rows they came from
         self._infos_kept: dict[int, tuple[tuple, dict[str, int], str | None]] = {}
@@ -312,8 +312,8 @@ class CellworldEnv(gymnasium.Env):
             body = (rows[0, :bodies.kernel.YAW + 1].tobytes(), w.voxel_size, w.origin)
             kept = self._poses.get(a)
             if kept is None or kept[0] != body:  # the camera in cells, kept while it stays
-                poses = mounted_poses(rows, w.voxel_size, w.origin)
-                kept = self._poses[a] = (body, *cameras_in_cells(*poses, w.origin, w.voxel_size))
+                kept = self._poses[a] = (body, *mounted_poses(rows, w.voxel_size, w.origin,
+                                                              in_cells=True))
             _, cams, rots = kept
             with threads_for(w.grid.size):
                 rgb, depth, labels = self._camera_renderer.render_cells(

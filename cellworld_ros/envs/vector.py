@@ -258,10 +258,10 @@ class CellworldVectorEnv(VectorEnv):
                             "depth": np.empty((self.num_envs, h, w), np.float32),
                             "labels": np.empty((self.num_envs, h, w), np.uint8)}
         frames = {**self._frames, **{key: obs[key] for key in ("rgb", "labels") if key in obs}}
-        positions, rotations = mounted_poses(self.batch.ints[:, 0], world.voxel_size,
-                                             world.origin)
-        self._renderer.render(self.batch.grids, positions, rotations, first.camera,
-                              world.origin, world.voxel_size, first.table.colors, **frames)
+        cams, rots = mounted_poses(self.batch.ints[:, 0], world.voxel_size, world.origin,
+                                   in_cells=True)
+        self._renderer.render_cells(self.batch.grids, cams, rots, first.camera,
+                                    first.table.colors, **frames)
         if "depth" in obs:  # as observe_camera: no hit (+inf) reads as the farthest depth
             np.minimum(frames["depth"], first._max_depth, out=obs["depth"])
 

@@ -64,7 +64,7 @@ def base_link(lo_cell, size, yaw: float, voxel_size: float, origin) -> tuple[np.
 _MOUNTS: dict = {}
 _MOUNTS_KEPT = 4096
 #: (fixed-point yaw, w, d, h, voxel size) of an agent's row -> (the turned offset as floats,
-#: the rotation matrix) of _mount: :func:`mounted_poses`' lookup, one per row
+#: the rotation matrix, and it in cells) of _mount: :func:`mounted_poses`' lookup, one per row
 _ROW_MOUNTS: dict = {}
 
 
@@ -110,11 +110,15 @@ def mounted_pose(state, voxel_size: float, origin, offset_position=None,
     return Pose(tuple(float(v) for v in position), orientation)
 
 
-def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarray, np.ndarray]:
+def mounted_poses(rows: np.ndarray, voxel_size: float, origin, in_cells: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The default-mount cameras of many agents from their rows (B x ``COLUMNS`` int64, as
     ``core.kernels.agents`` lays them out): positions (B x 3, metres) and rotations (B x 3 x 3,
     the optical axes' world directions as columns), bit for bit those of
-    :func:`mounted_pose` of each agent's state and its ``Pose.rotation()``."""
+    :func:`mounted_pose` of each agent's state and its ``Pose.rotation()``. With
+    ``in_cells``: the same cameras in the grid's cells, bit for bit what
+    :func:`~.traversal.cameras_in_cells` makes of them (what the renderer's ``render_cells``
+    takes)."""
     rows = np.asarray(rows)
     if rows.ndim != 2 or rows.shape[1] != kernel.COLUMNS:
         msg = f"rows must be B x {kernel.COLUMNS} agent rows, got shape {rows.shape}"
@@ -134,12 +138,17 @@ def mounted_poses(rows: np.ndarray, voxel_size: float, origin) -> tuple[np.ndarr
                                          None)
             if len(_ROW_MOUNTS) >= _MOUNTS_KEPT:
                 _ROW_MOUNTS.clear()
-            mount = _ROW_MOUNTS[key] = (tuple(turned.tolist()), rotation)
-        (tx, ty, tz), rotation = mount
+            mount = _ROW_MOUNTS[key] = (tuple(turned.tolist()), rotation, rotation / voxel)
+        (tx, ty, tz), rotation, rotation_in_cells = mount
         # _centre's arithmetic on Python floats, as mounted_pose does (the same IEEE
         # operations without numpy's cost per call), then the turned offset
-        positions.append((ox + voxel * (x + w / 2) + tx, oy + voxel * (y + d / 2) + ty,
-                          oz + voxel * z + tz))
-        rotations.append(rotation)
+        px, py, pz = (ox + voxel * (x + w / 2) + tx, oy + voxel * (y + d / 2) + ty,
+                      oz + voxel * z + tz)
+        if in_cells:  # cameras_in_cells' arithmetic, on the same floats
+            positions.append(((px - ox) / voxel, (py - oy) / voxel, (pz - oz) / voxel))
+            rotations.append(rotation_in_cells)
+        else:
+            positions.append((px, py, pz))
+            rotations.append(rotation)
     return (np.array(positions, np.float64).reshape(-1, 3),
             np.array(rotations, np.float64).reshape(-1, 3, 3))

@@ -13,7 +13,7 @@ from cellworld_ros.render.camera import Camera, Intrinsics, Pose, quaternion_fro
 from cellworld_ros.render.mount import (_LEVEL_OPTICAL, base_link, default_offset, mounted_pose,
                                         mounted_poses)
 from cellworld_ros.render.scene import VoxelScene
-from cellworld_ros.render.traversal import BatchRenderer, TraversalRenderer
+from cellworld_ros.render.traversal import BatchRenderer, TraversalRenderer, cameras_in_cells
 from worlds import make_sim, random_grid
 
 ORIGIN, VOXEL = (0.5, -1.0, 0.25), 0.1
@@ -181,6 +181,9 @@ def test_mounted_poses_are_bit_for_bit_the_computed_ones(table):
     # the second time from the cache; then at another voxel size (the cache's key holds it)
     for voxel in (VOXEL, VOXEL, 0.25):
         positions, rotations = mounted_poses(rows, voxel, ORIGIN)
+        cams, rots = mounted_poses(rows, voxel, ORIGIN, in_cells=True)
+        want_cams, want_rots = cameras_in_cells(positions, rotations, ORIGIN, voxel)
+        assert cams.tobytes() == want_cams.tobytes() and rots.tobytes() == want_rots.tobytes()
         for b, state in enumerate(states):
             want = reference_pose(state, voxel, ORIGIN)
             pose = mounted_pose(state, voxel, ORIGIN)
