@@ -649,7 +649,7 @@ class BatchRenderer:
         self._changed = np.zeros(count, np.bool_)
         self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
         self._todo = np.zeros(count, np.bool_)  # the frames to draw
-        self._compare_all = np.full(count, COMPARE, np.int8)  # render_cells' checks (read only)
+        self._compare_all = np.full(count, COMPARE, np.int8)  # check=None's (read only)
         self._only_world, self._no_world = np.zeros(1, np.int64), np.zeros(0, np.int64)
         self._frames = None  # (rgb, depth, labels) of the last frames, where kept
         self._seen = None  # what they were rendered with: intrinsics, colours
@@ -681,7 +681,8 @@ class BatchRenderer:
         grids = np.asarray(grids)
         _check_cameras(grids, positions, rotations, "positions")
         cams, rots = cameras_in_cells(positions, rotations, origin, voxel_size)
-        return self.render_cells(grids, cams, rots, intrinsics, colors, rgb, depth, labels)
+        return self._render_cells(grids, cams, rots, None, intrinsics, colors, rgb, depth,
+                                  labels)
 
     def render_cells(self, grids: np.ndarray, cams: np.ndarray, rots: np.ndarray,
                      intrinsics: Intrinsics, colors: np.ndarray, rgb: np.ndarray | None = None,
@@ -689,21 +690,22 @@ class BatchRenderer:
                      want: tuple[bool, bool, bool] = (True, True, True)
                      ) -> tuple[np.ndarray | None, ...]:
         """:meth:`render` with the cameras already in cells (:func:`cameras_in_cells`: a
-        caller whose cameras stay put keeps them) and without its checks; ``want``: which of
-        (rgb, depth, labels) to give (None for the others: no copy of a frame not used)."""
+        caller whose cameras stay put keeps them; C-contiguous float64, as the kernels read
+        them); ``want``: which of (rgb, depth, labels) to give (None for the others: no copy of
+        a frame not used)."""
         _check_cameras(grids, cams, rots, "cams", np.float64)
-        if self._shape != grids.shape:
-            self._allocate(grids.shape)
-        return self._render_cells(grids, cams, rots, self._compare_all, intrinsics, colors, rgb,
-                                  depth, labels, want)
+        return self._render_cells(grids, cams, rots, None, intrinsics, colors, rgb, depth,
+                                  labels, want)
 
     def _render_cells(self, grids, cams, rots, check, intrinsics, colors, rgb=None, depth=None,
                       labels=None, want=(True, True, True)):
-        """:meth:`render_cells`, ``check[b]`` as :func:`_prepare` takes it (COMPARE where the
-        data are not held becomes DERIVE)."""
+        """:meth:`render_cells` unchecked, ``check[b]`` as :func:`_prepare` takes it (COMPARE
+        where the data are not held becomes DERIVE; None: COMPARE for every world)."""
         count = grids.shape[0]
         if self._shape != grids.shape:
             self._allocate(grids.shape)
+        if check is None:
+            check = self._compare_all
         k = intrinsics
         # the last frames are kept (small worlds): a world whose grid and camera did not
         # change keeps its own, unless the frame's size or the colours changed (the colours

@@ -161,6 +161,13 @@ def test_the_batch_refuses_mismatched_cameras_naming_the_shapes(table):
         BatchRenderer().render(np.zeros((2, 4, 4, 4), np.uint8), np.zeros((1, 3)),
                                np.zeros((2, 3, 3)), Intrinsics(4, 4, 60.0), ORIGIN, VOXEL,
                                table.colors)
+    # cameras in cells are read as they are: float64 and C-contiguous, one per world
+    grids, intrinsics = np.zeros((2, 4, 4, 4), np.uint8), Intrinsics(4, 4, 60.0)
+    for cams, rots in ((np.zeros((1, 3)), np.zeros((2, 3, 3))),
+                       (np.zeros((2, 3), np.float32), np.zeros((2, 3, 3))),
+                       (np.zeros((2, 3)), np.zeros((2, 3, 3), order="F"))):
+        with pytest.raises(ValueError, match=r"one camera per world \(2\).*float64"):
+            BatchRenderer().render_cells(grids, cams, rots, intrinsics, table.colors)
 
 
 def reference_pose(state, voxel_size, origin):
