@@ -401,9 +401,8 @@ def add(world: World, tables: AgentTables, stable: np.ndarray, name: str, cell, 
         msg = (f"cell {list(occupied)} of the new body holds "
                f"{tables.names[int(body[tuple(first)])]}; every body cell must be vacuum")
         raise EditError(msg)
-    before = body.ravel().copy()
     body[...] = agent_id
-    world.ledger.record_edit(before, body.ravel())
+    world.ledger.record_fill(agent_id, body.size)  # every cell was vacuum (checked above)
     kernel.forget_tiles(stable, TILE, shape, *lo, *hi)
     return world.agents.insert(name, new_row(cell, size, yaw, capacity))
 

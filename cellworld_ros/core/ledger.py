@@ -56,6 +56,12 @@ class Ledger:
         self.removed += np.bincount(before[before != 0], minlength=size)[:size]
         self.spawned += np.bincount(after[after != 0], minlength=size)[:size]
 
+    def record_fill(self, element: int, cells: int) -> None:
+        """Book ``cells`` vacuum cells that became ``element``: :meth:`record_edit` of a box
+        known to have been all vacuum, without its two counts (a body added on a reset)."""
+        if element != 0:
+            self.spawned[element] += cells
+
     def balanced(self, grid: np.ndarray, carried: np.ndarray | None = None) -> bool:
         """Whether the ledger matches the grid plus what agents carry (per id), element by
         element (vacuum excluded)."""

@@ -37,7 +37,7 @@ class World:
 
     @property
     def shape(self) -> tuple[int, int, int]:
-        return tuple(int(n) for n in self.grid.shape)
+        return self.grid.shape  # NumPy's: a tuple of Python ints already
 
     @classmethod
     def fresh(cls, grid: np.ndarray, table_size: int, voxel_size: float = 0.1,

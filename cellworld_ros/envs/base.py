@@ -23,7 +23,7 @@ from gymnasium import spaces
 
 from ..core import ACTIONS, ElementTable, Simulation, World, load_element_table
 from ..core import agents as bodies
-from ..core.jit import threads_for
+from ..core.jit import jit, threads_for
 from ..render.camera import Camera, Intrinsics, Pose, framing
 from ..render.mount import mounted_poses
 from ..render.renderers import make_renderer
@@ -59,6 +59,31 @@ START_YAWS = (0.0, math.pi / 2, -math.pi, -math.pi / 2)
 def element_table() -> ElementTable:
     """The default element table (config/elements.yaml), read once per process."""
     return load_element_table(config_dir() / "elements.yaml")
+
+
+#: :func:`_free_columns`' distances when no point is near.
+_NOWHERE = np.zeros((0, 0))
+
+
+@jit
+def _free_columns(grid, x0: int, x1: int, y0: int, y1: int, z: int, solid, nearest,
+                  closest: float, farthest: float, out) -> int:
+    """The columns of x0..x1-1, y0..y1-1 with vacuum at z and z + 1 on a solid cell, and
+    (unless ``nearest`` is empty) ``nearest[x - x0, y - y0]`` from ``closest`` to
+    ``farthest``: their indices in the order of ``np.flatnonzero`` over that box (x down, y
+    across) into ``out``; returns how many. (The masks NumPy needs for this cost a reset
+    tens of microseconds.)"""
+    near = nearest.size > 0
+    n = 0
+    for x in range(x0, x1):
+        for y in range(y0, y1):
+            if grid[x, y, z] != 0 or grid[x, y, z + 1] != 0 or not solid[grid[x, y, z - 1]]:
+                continue
+            if near and not closest <= nearest[x - x0, y - y0] <= farthest:
+                continue
+            out[n] = (x - x0) * (y1 - y0) + (y - y0)
+            n += 1
+    return n
 
 
 def _distances(x0: int, x1: int, y0: int, y1: int, px, py) -> np.ndarray:
@@ -413,19 +438,18 @@ class CellworldEnv(gymnasium.Env):
         points lies from ``closest`` to ``farthest``."""
         z = terrain.FLOOR
         (x0, y0), x1, y1 = lo, hi[0] + 1, hi[1] + 1
-        if x0 < 0 or y0 < 0 or x1 > grid.shape[0] or y1 > grid.shape[1]:
+        if x0 < 0 or y0 < 0 or x1 > grid.shape[0] or y1 > grid.shape[1] \
+                or not 1 <= z < grid.shape[2] - 1:
             msg = f"{self.task}: start columns {lo} to {hi} reach outside the world"
             raise ValueError(msg)
-        # the columns as slices (x down, y across), raveled in the order of
-        # meshgrid(..., indexing="ij"): a reset draws starts, and gathering them cell by cell
-        # with index arrays cost it tens of microseconds
-        ground = grid[x0:x1, y0:y1, z - 1:z + 2]
-        free = (ground[:, :, 1] == 0) & (ground[:, :, 2] == 0) & self._solid[ground[:, :, 0]]
         if near:
-            nearest = functools.reduce(np.minimum, [_distances(x0, x1, y0, y1, px, py)
-                                                    for px, py in near])
-            free &= (nearest >= closest) & (nearest <= farthest)
-        candidates = np.flatnonzero(free)
+            nearest = np.ascontiguousarray(functools.reduce(
+                np.minimum, [_distances(x0, x1, y0, y1, px, py) for px, py in near]))
+        else:
+            nearest = _NOWHERE
+        candidates = np.empty(max(x1 - x0, 0) * max(y1 - y0, 0), np.int64)
+        candidates = candidates[:_free_columns(grid, x0, x1, y0, y1, z, self._solid, nearest,
+                                               float(closest), float(farthest), candidates)]
         if candidates.size < self.n_agents:
             msg = f"{self.task}: room for {candidates.size} starts, need {self.n_agents}"
             raise RuntimeError(msg)

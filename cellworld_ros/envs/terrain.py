@@ -8,8 +8,11 @@ task passes the numbers it drew from its ``np_random``, so that the reset seed d
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
+
+from ..core.jit import jit
 
 #: Stone layers under the ground: the ground level (the lowest free cell of a column) is FLOOR.
 FLOOR = 2
@@ -17,8 +20,16 @@ FLOOR = 2
 
 def floor(shape: tuple[int, int, int], stone: int) -> np.ndarray:
     """An empty world of ``shape`` over a stone floor ``FLOOR`` cells thick."""
+    return _floor(tuple(int(n) for n in shape), int(stone)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _floor(shape: tuple[int, int, int], stone: int) -> np.ndarray:
+    """:func:`floor`'s grid, made once per shape and element (a copy is one memcpy; writing
+    the floor's layers is a strided write of every column, on every reset)."""
     grid = np.zeros(shape, dtype=np.uint8)
     grid[:, :, :FLOOR] = stone
+    grid.flags.writeable = False  # shared by every call
     return grid
 
 
@@ -36,7 +47,7 @@ def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
     ``radius`` (cells), cut at the world's sides and top. Only vacuum is filled."""
     nx, ny, _ = grid.shape
     # only the columns within the radius can rise (an env reset draws a few mounds)
-    reach = int(np.ceil(radius))
+    reach = math.ceil(radius)
     cx, cy = centre
     x0, x1 = max(cx - reach, 0), min(cx + reach + 1, nx)
     y0, y1 = max(cy - reach, 0), min(cy + reach + 1, ny)
@@ -45,10 +56,19 @@ def mound(grid: np.ndarray, centre: tuple[int, int], radius: float, height: int,
     # the cone's heights over its whole square, cut where the world's edge clips it
     tops = _cone(radius, height, reach)[x0 - cx + reach:x1 - cx + reach,
                                         y0 - cy + reach:y1 - cy + reach]
-    # every layer at once (a reset draws a few mounds, and NumPy's calls per layer added up)
-    layers = grid[x0:x1, y0:y1, FLOOR:FLOOR + height]
-    rises = tops[:, :, None] > np.arange(layers.shape[2])
-    layers[rises & (layers == 0)] = element
+    _raise(grid[x0:x1, y0:y1, FLOOR:FLOOR + height], tops, element)
+
+
+@jit
+def _raise(layers, tops, element: int) -> None:
+    """The vacuum among the lowest ``tops[i, j]`` cells of each column (i, j) of ``layers``
+    := ``element``: a reset raises a few mounds, and the masks NumPy needs for this cost it
+    ten times the loop."""
+    for i in range(layers.shape[0]):
+        for j in range(layers.shape[1]):
+            for k in range(min(tops[i, j], layers.shape[2])):
+                if layers[i, j, k] == 0:
+                    layers[i, j, k] = element
 
 
 @functools.lru_cache(maxsize=64)
