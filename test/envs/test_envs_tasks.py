@@ -173,6 +173,32 @@ def test_parallel_rewards_are_each_agents_in_dig_and_the_teams_in_build():
         assert returns["agent_1"] == (0.0 if own else returns["agent_0"])
 
 
+def test_start_columns_are_the_free_columns_in_flatnonzero_order():
+    """The kernel that gathers a reset's candidate starts gives the columns the masks say
+    (vacuum at the ground and above it, on a solid cell, within the distances), in the
+    order np.flatnonzero gives them: np_random.choice then draws the same starts."""
+    from cellworld_ros.envs.base import _NOWHERE, _free_columns
+    rng = np.random.default_rng(31)
+    solid = np.array([False, True, True, False, True])
+    for _ in range(300):
+        shape = (int(rng.integers(3, 20)), int(rng.integers(3, 20)), int(rng.integers(3, 8)))
+        grid = (rng.integers(0, 5, shape) * (rng.random(shape) < 0.5)).astype(np.uint8)
+        x0, y0 = int(rng.integers(0, shape[0])), int(rng.integers(0, shape[1]))
+        x1, y1 = int(rng.integers(x0, shape[0] + 1)), int(rng.integers(y0, shape[1] + 1))
+        z = int(rng.integers(1, shape[2] - 1))
+        ground = grid[x0:x1, y0:y1, z - 1:z + 2]
+        free = (ground[:, :, 1] == 0) & (ground[:, :, 2] == 0) & solid[ground[:, :, 0]]
+        nearest = _NOWHERE
+        closest, farthest = 1.5, 4.0
+        if rng.random() < 0.7:
+            # the bounds themselves among the distances: both are inside
+            nearest = rng.choice([0.5, closest, 2.5, farthest, 5.0], (x1 - x0, y1 - y0))
+            free &= (nearest >= closest) & (nearest <= farthest)
+        out = np.empty((x1 - x0) * (y1 - y0), np.int64)
+        count = _free_columns(grid, x0, x1, y0, y1, z, solid, nearest, closest, farthest, out)
+        np.testing.assert_array_equal(out[:count], np.flatnonzero(free))
+
+
 def test_reset_geometry_tables_give_the_numbers_computed_directly():
     """The tables a reset slices (the cone of a mound, the distances of start columns to
     whole-number points) hold what np.hypot of the same offsets gives, bit for bit, at edges
