@@ -30,3 +30,13 @@ def random_grid(shape, table, fill: float, seed: int, ids=None) -> np.ndarray:
     grid = rng.choice(ids, size=shape).astype(np.uint8)
     grid[rng.random(shape) >= fill] = 0
     return grid
+
+
+def skip_data(grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The traversal renderer's skip field and box of matter, derived from ``grid`` anew."""
+    from cellworld_ros.render.traversal import COARSE_SHIFT, _skip_field
+    block = 1 << COARSE_SHIFT
+    field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
+    box = np.full(6, -7, np.int64)  # every entry written: no -7 may be left
+    _skip_field(grid, COARSE_SHIFT, field, box)
+    return field, box

@@ -17,8 +17,13 @@ What a frame derives from the grid (the distances, the box of matter, the summed
 the shadow bytes) is kept per world: under the same version it is used again; a small world (at
 most ``COMPARE_MAX_CELLS`` cells) also keeps a copy of its grid, so that a new version whose
 grid did not change (a task world's step often changes nothing) keeps them too, and keeps its
-last frame where the camera did not move either. Everything kept is what the same grid would
-give again, so a frame is bit for bit the frame of a renderer that keeps nothing.
+last frame where the camera did not move either. Where a few cells changed (a body's step
+changes two to four), they are folded into what is kept where they lie (``_patch``): the
+summed-volume table gains the counts' deltas slab by slab, the box grows, a block that gains
+matter has its distances carried on; only a block that empties or a side of the box that
+loses its last matter has the distances and the box derived anew. Everything kept is what the
+same grid would give again (integers all), so a frame is bit for bit the frame of a renderer
+that keeps nothing.
 :class:`BatchRenderer` renders B worlds of one shape, one camera each, in one call;
 :class:`TraversalRenderer` is the batch of one.
 
@@ -26,7 +31,9 @@ Neighbouring rays cross the same air: the pixels go in tiles of ``TILE`` x ``TIL
 tile's frustum (a box of directions holding all its rays) is first marched through the same
 cubes of empty blocks, as one box-shaped cross-section; every ray of the tile then starts where
 the frustum stopped, in an air cell, and finds the cell it would have found from the start (a
-ray that runs exactly along a cell edge may find the cell on either side of it). A small world
+ray that runs exactly along a cell edge may find the cell on either side of it); a tile whose
+frustum meets no matter at all is sky without a ray cast (half the tiles of a camera on the
+ground). A small world
 also keeps a summed-volume table of its cells with matter (eight reads tell whether any box of
 cells holds matter), and its tiles march through air cell by cell instead, in steps that double
 while the air holds: the eye of a task agent stands in a block with matter (the ground below
@@ -47,6 +54,7 @@ import numpy as np
 from numba import prange
 
 from ..core.jit import jit, jit_inline, jit_parallel, threads
+from ..core.kernels.words import load_word
 from ..core.shares import new_counter, run_shares, take
 from .camera import Camera, Intrinsics
 from .scene import Frame, VoxelScene
@@ -94,6 +102,17 @@ def _skip_field(grid, shift, field, box) -> None:
         while not grid[hx].any():
             hx -= 1
         box[0], box[1], box[2], box[3], box[4], box[5] = lx, ly, lz, hx + 1, hy + 1, hz + 1
+    _chessboard(field)
+
+
+@jit_inline
+def _chessboard(field) -> None:
+    """The two raster passes of the chessboard distance transform over ``field``, in place:
+    each entry becomes the least of itself and its neighbours' plus one, over every path.
+    From 0 at the blocks with matter and ``MAX_SKIP + 1`` elsewhere, the capped distances;
+    from such distances with some more blocks set to 0, those to the blocks with matter then
+    (a path from a block at distance d is no shorter than d)."""
+    cx, cy, cz = field.shape
     # forward: the 13 neighbours that come earlier in raster order; backward: the other 13
     for sweep in range(2):
         s = 1 - 2 * sweep
@@ -494,6 +513,16 @@ def _render(flats, ny, nz, coarse, shift, boxes, sums, shadows, cams, rots, jobs
                 t_start = _tile_start_cells(sums[b], box, cam, centre, half)
             else:
                 t_start = _tile_start(field, shift, box, cam, centre, half)
+            if t_start == math.inf:
+                # no ray of the tile meets matter: what _cast gives each of them (nothing hit),
+                # without the divisions and clipping it does to find that out (a camera on the
+                # ground sees sky in half its tiles)
+                for v in range(v0, v1):
+                    for u in range(u0, u1):
+                        labels[v, u] = 0
+                        depth[v, u] = np.float32(np.inf)
+                        shade_pixel(rgb, v, u, 0, 0, False, colors, table, background)
+                continue
             for v in range(v0, v1):
                 oy = (v - cy) / f
                 for u in range(u0, u1):
@@ -525,6 +554,144 @@ def _render_on_loop(flats, ny, nz, coarse, shift, boxes, sums, shadows, cams, ro
                 light, colors, table, background, rgbs, depths, labelss, counter)
 
 
+#: At most this many changed cells of a small world are folded into its derived data where
+#: they lie (:func:`_patch`: a body's step changes two to four); more are derived anew.
+PATCH_MAX_CELLS = 32
+
+
+@jit_inline
+def _changed_cells(flat, copy, out) -> int:
+    """The indices where ``flat`` and ``copy`` differ, in order, into ``out``; how many, or
+    ``out.size + 1`` where there are more. Eight cells at a time while they agree."""
+    cells = flat.size
+    n = 0
+    c = 0
+    while c < cells:
+        if c + 8 <= cells and load_word(flat, c) == load_word(copy, c):
+            c += 8
+            continue
+        if flat[c] != copy[c]:
+            if n == out.size:
+                return n + 1
+            out[n] = c
+            n += 1
+        c += 1
+    return n
+
+
+@jit_inline
+def _block_empty(grid, bi, bj, bk, shift) -> bool:
+    """Whether block (bi, bj, bk) of ``2**shift`` cells a side holds no matter."""
+    nx, ny, nz = grid.shape
+    for i in range(bi << shift, min((bi + 1) << shift, nx)):
+        for j in range(bj << shift, min((bj + 1) << shift, ny)):
+            for k in range(bk << shift, min((bk + 1) << shift, nz)):
+                if grid[i, j, k] != 0:
+                    return False
+    return True
+
+
+@jit_inline
+def _plane_holds_matter(grid, axis, index) -> bool:
+    """Whether the slice ``index`` across ``axis`` of ``grid`` holds matter."""
+    nx, ny, nz = grid.shape
+    for i in range(index if axis == 0 else 0, index + 1 if axis == 0 else nx):
+        for j in range(index if axis == 1 else 0, index + 1 if axis == 1 else ny):
+            for k in range(index if axis == 2 else 0, index + 1 if axis == 2 else nz):
+                if grid[i, j, k] != 0:
+                    return True
+    return False
+
+
+@jit_inline
+def _fold_counts(sums, moves, count, acc) -> None:
+    """Add to the summed-volume table ``sums`` the counts of the ``count`` cells ``moves[n]`` =
+    (i, j, k, delta: +1 matter came, -1 it went), in the grid's order (x first). Slab by slab
+    on x: each entry past a change gains its delta, so ``acc`` (the table's (y, z) plane,
+    zero, and left zero) carries the plane of deltas that every slab from the last change on
+    gains, only where it is not zero. A body's step changes cells whose deltas cancel there:
+    it adds to a few hundred entries, not to the eighth of the table past each cell."""
+    slabs, rows, columns = sums.shape
+    if count == 0:
+        return
+    n = 0
+    e0 = e1 = g0 = g1 = 0  # acc's entries that may not be zero: rows e0..e1-1, columns g0..g1-1
+    a = moves[0, 0] + 1
+    while a < slabs:
+        if n < count and moves[n, 0] == a - 1:  # the changes of slab a - 1 into acc
+            while n < count and moves[n, 0] == a - 1:
+                j, k, delta = moves[n, 1], moves[n, 2], moves[n, 3]
+                for e in range(j + 1, rows):
+                    for g in range(k + 1, columns):
+                        acc[e, g] += delta
+                e0 = j + 1 if e1 == e0 else min(e0, j + 1)
+                g0 = k + 1 if g1 == g0 else min(g0, k + 1)
+                e1, g1 = rows, columns
+                n += 1
+            # the entries not zero, tightly: the deltas of a step mostly cancel
+            t0, t1, u0, u1 = rows, 0, columns, 0
+            for e in range(e0, e1):
+                for g in range(g0, g1):
+                    if acc[e, g] != 0:
+                        t0, t1, u0, u1 = min(t0, e), max(t1, e + 1), min(u0, g), max(u1, g + 1)
+            e0, e1, g0, g1 = (t0, t1, u0, u1) if t1 > t0 else (0, 0, 0, 0)
+        if e1 == e0:  # nothing to add until the next change
+            if n == count:
+                return
+            a = moves[n, 0] + 1
+            continue
+        for e in range(e0, e1):
+            for g in range(g0, g1):
+                sums[a, e, g] += acc[e, g]
+        a += 1
+    for e in range(e0, e1):
+        for g in range(g0, g1):
+            acc[e, g] = 0
+
+
+@jit_inline
+def _patch(grid, flat, copy, changed, count, shift, field, box, sums, moves, acc) -> bool:
+    """Fold the ``count`` cells ``changed`` (indices where the grid, ``flat``, now differs from
+    ``copy``, the grid the data were derived from) into the summed-volume table ``sums`` and
+    into ``copy``, and where they can be, into the skip field ``field`` and the box of matter
+    ``box``: all integers, the same as :func:`_summed_volume` and :func:`_skip_field` would
+    derive anew (``moves`` and ``acc``: :func:`_fold_counts`' scratch). Returns whether the field and the box hold: not where a block empties (its
+    distances grow) or a side of the box loses its last matter (the box shrinks), nor for a
+    world that held no matter; the caller then derives those two anew."""
+    nx, ny, nz = grid.shape
+    holds = box[3] > box[0]
+    for n in range(count):
+        c = changed[n]
+        if flat[c] != 0 or copy[c] == 0:
+            continue  # a cell that fills grows the box and fills its block: folded in below
+        i, j, k = c // (ny * nz), (c // nz) % ny, c % nz
+        holds &= not _block_empty(grid, i >> shift, j >> shift, k >> shift, shift)
+        for axis, at in ((0, i), (1, j), (2, k)):
+            if holds and (at == box[axis] or at == box[axis + 3] - 1):
+                holds = _plane_holds_matter(grid, axis, at)
+    filled = False  # a block that held no matter holds some now
+    m = 0
+    for n in range(count):
+        c = changed[n]
+        delta = np.int32(flat[c] != 0) - np.int32(copy[c] != 0)
+        copy[c] = flat[c]
+        if delta == 0:
+            continue
+        i, j, k = c // (ny * nz), (c // nz) % ny, c % nz
+        moves[m, 0], moves[m, 1], moves[m, 2], moves[m, 3] = i, j, k, delta
+        m += 1
+        if delta > 0 and holds:
+            box[0], box[1], box[2] = min(box[0], i), min(box[1], j), min(box[2], k)
+            box[3], box[4], box[5] = max(box[3], i + 1), max(box[4], j + 1), max(box[5], k + 1)
+            block = (i >> shift, j >> shift, k >> shift)
+            filled |= field[block] != 0
+            field[block] = 0
+    _fold_counts(sums, moves, m, acc)
+    if filled:  # the distances only shrink: carried on from the field as it was
+        _chessboard(field)
+    return holds
+
+
 #: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
 #: grid is the one they were derived from), compare the grid with the copy kept, or derive anew.
 KEEP, COMPARE, DERIVE = 0, 1, 2
@@ -538,28 +705,40 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
     (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE without ``compare`` or where ``known[b]`` is
     false: nothing is held); ``copies[b]``
     (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
-    in order; ``shadows`` are flat too). ``changed[b]``: they were derived anew. ``todo[b]``:
+    in order; ``shadows`` are flat too). ``changed[b]``: they changed. ``todo[b]``:
     the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
     ``rots[b]``) other than the one seen last (``seen_cams[b]``, ``seen_rots[b]``, then set to
-    it). Worlds ``first``, ``first + stride``, ... only (:func:`_prepare_on_loop`'s shares).
+    it). A COMPARE that finds at most ``PATCH_MAX_CELLS`` cells changed folds them in
+    (:func:`_patch`) rather than deriving anew. Worlds ``first``, ``first + stride``, ... only
+    (:func:`_prepare_on_loop`'s shares).
     One serial function of plain loops: for a small world this takes microseconds (the few
-    NumPy calls it replaces cost as much), and every helper would add to the renderer's cold
-    compile."""
+    NumPy calls it replaces cost as much)."""
     cells = flat.shape[1]
+    spots = np.empty(PATCH_MAX_CELLS, np.int64)  # the cells a COMPARE found changed
+    moves = np.empty((PATCH_MAX_CELLS, 4), np.int64)  # and _patch's scratch
+    acc = np.zeros((sums.shape[2], sums.shape[3]), np.int32)
     for b in range(first, grids.shape[0], stride):
         how = check[b]
         if (how == COMPARE and not compare) or not known[b]:
             how = DERIVE
         known[b] = True
         derive = how == DERIVE
+        patched = field_holds = False
         if how == COMPARE:
             diff = 0  # one pass, no early exit: it vectorises
             for n in range(cells):
                 diff |= flat[b, n] ^ copies[b, n]
             if diff != 0:
                 derive = True
-                for n in range(cells):
-                    copies[b, n] = flat[b, n]
+                # a few cells (a body's step) are folded in where they lie; more, derived anew
+                count = _changed_cells(flat[b], copies[b], spots)
+                patched = count <= spots.size
+                if patched:
+                    field_holds = _patch(grids[b], flat[b], copies[b], spots, count, shift,
+                                         coarse[b], boxes[b], sums[b], moves, acc)
+                else:
+                    for n in range(cells):
+                        copies[b, n] = flat[b, n]
         changed[b] = derive
         moved = False
         for a in range(3):
@@ -576,8 +755,9 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
                 copies[b, n] = flat[b, n]
         for n in range(shadows.shape[1]):
             shadows[b, n] = 0
-        _skip_field(grids[b], shift, coarse[b], boxes[b])
-        if sums.shape[1] > 1:
+        if not field_holds:
+            _skip_field(grids[b], shift, coarse[b], boxes[b])
+        if not patched and sums.shape[1] > 1:
             _summed_volume(grids[b], sums[b])
 
 

@@ -13,8 +13,9 @@ from cellworld_ros.render.camera import Camera, Intrinsics, Pose, quaternion_fro
 from cellworld_ros.render.mount import (_LEVEL_OPTICAL, base_link, default_offset, mounted_pose,
                                         mounted_poses)
 from cellworld_ros.render.scene import VoxelScene
-from cellworld_ros.render.traversal import BatchRenderer, TraversalRenderer, cameras_in_cells
-from worlds import make_sim, random_grid
+from cellworld_ros.render.traversal import (BatchRenderer, TraversalRenderer, _summed_volume,
+                                            cameras_in_cells)
+from worlds import make_sim, random_grid, skip_data
 
 ORIGIN, VOXEL = (0.5, -1.0, 0.25), 0.1
 SHAPE = (20, 16, 12)
@@ -107,6 +108,118 @@ def test_a_frame_is_drawn_anew_when_its_colours_change_even_in_place(table):
         rgb[change] = frame.rgb.copy()
     assert not np.array_equal(rgb["sand in place"], rgb["as floats"]), "the sand is in view"
     assert np.array_equal(rgb["back"], rgb["first"])
+
+
+def _derived_anew(grid):
+    """The skip field, box and summed-volume table a renderer derives from ``grid``."""
+    field, box = skip_data(grid)
+    sums = np.zeros(tuple(n + 1 for n in grid.shape), np.int32)
+    _summed_volume(grid, sums)
+    return field, box, sums
+
+
+def _edits(rng, grid, table):
+    """Edits of a few cells each, of every kind a change can be to the derived data: matter
+    that comes or goes (the box's sides, the corners, a block's last cell or first one), one
+    element for another, and some larger than a few cells."""
+    stone, sand = table.id_of("stone"), table.id_of("sand")
+    nx, ny, nz = grid.shape
+    for n in range(180):
+        kind = n % 9
+        if kind == 0:  # a body's step: two cells go, two come, one cell along
+            x, y = int(rng.integers(0, nx - 1)), int(rng.integers(0, ny))
+            z = int(rng.integers(0, nz - 1))
+            if grid[x, y, z:z + 2].all() or not grid[x + 1, y, z:z + 2].any():
+                grid[x + 1, y, z:z + 2], grid[x, y, z:z + 2] = grid[x, y, z:z + 2], 0
+        elif kind == 1:  # the top of all matter goes (the box shrinks) or grows
+            top = np.argwhere(grid)[:, 2].max() if grid.any() else 0
+            cells = np.argwhere(grid[:, :, top])
+            if cells.size and rng.random() < 0.7:
+                x, y = cells[rng.integers(len(cells))]
+                grid[x, y, top] = 0
+            elif top + 1 < nz:
+                grid[int(rng.integers(nx)), int(rng.integers(ny)), top + 1] = sand
+        elif kind == 2:  # a corner of the grid
+            grid[tuple(int(c) for c in rng.integers(0, 2, 3) * (np.array(grid.shape) - 1))] ^= stone
+        elif kind == 3:  # one element for another
+            cells = np.argwhere(grid)
+            if cells.size:
+                x, y, z = cells[rng.integers(len(cells))]
+                grid[x, y, z] = sand if grid[x, y, z] != sand else stone
+        elif kind == 4:  # a block's cells: all of them go, or the first comes
+            bx, by, bz = (int(rng.integers(0, -(-n // 4))) for n in grid.shape)
+            block = grid[4 * bx:4 * bx + 4, 4 * by:4 * by + 4, 4 * bz:4 * bz + 4]
+            if block.any() and rng.random() < 0.6:
+                for x, y, z in np.argwhere(block)[:30]:
+                    block[x, y, z] = 0
+            else:
+                block[tuple(int(c) for c in rng.integers(0, block.shape))] = sand
+        elif kind == 5:  # many cells at once (derived anew)
+            grid[rng.random(grid.shape) < 0.01] = sand
+        elif kind == 6 and grid.any():  # a spire on the top of all matter, then off it again:
+            # the box's top side loses its last cell, whose block keeps matter below it
+            top = np.argwhere(grid)[:, 2].max()
+            cells = np.argwhere(grid[:, :, top])
+            if len(cells) == 1 and top > 0 and grid[cells[0][0], cells[0][1], top - 1]:
+                grid[cells[0][0], cells[0][1], top] = 0
+            elif top + 1 < nz:
+                x, y = cells[rng.integers(len(cells))]
+                grid[x, y, top + 1] = stone
+        else:  # a cell anywhere, either way
+            x, y, z = (int(rng.integers(0, n)) for n in grid.shape)
+            grid[x, y, z] = 0 if grid[x, y, z] else stone
+        yield n
+
+
+@pytest.mark.parametrize("start", ["sandbox", "empty", "sparse"])
+def test_data_kept_through_small_edits_are_the_data_derived_anew(table, start):
+    """A renderer that compares a small world's grid with the one it derived from folds a few
+    changed cells into what it keeps (the box of matter, the blocks' distances, the
+    summed-volume table) rather than deriving them anew: after every edit they must be what
+    deriving gives, and so must the frames."""
+    rng = np.random.default_rng(32)
+    grid = {"sandbox": sandbox(table), "empty": np.zeros(SHAPE, np.uint8),
+            "sparse": random_grid(SHAPE, table, 0.01, 5)}[start]
+    renderer = TraversalRenderer()
+    cams = cameras(Intrinsics(24, 18, 60.0))
+    for n in _edits(rng, grid, table):
+        camera = cams[n % 2]
+        frame = renderer.render(VoxelScene(grid, ORIGIN, VOXEL, table.colors, n), camera)
+        kept = renderer._batch
+        field, box, sums = _derived_anew(grid)
+        assert np.array_equal(kept._coarse[0], field), f"edit {n}: the blocks' distances"
+        assert np.array_equal(kept._boxes[0], box), f"edit {n}: the box {kept._boxes[0]} != {box}"
+        assert np.array_equal(kept._sums[0], sums), f"edit {n}: the summed-volume table"
+        want = fresh_frame(grid, table, camera)
+        assert_same(want, frame.rgb, frame.depth, frame.labels, f"edit {n}")
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+@pytest.mark.parametrize("side", ["low", "high"])
+@pytest.mark.parametrize("plane", ["emptied", "kept"])
+def test_a_side_of_the_box_shrinks_when_it_loses_its_last_cell(table, axis, side, plane):
+    """Two cells of one block, next to each other across ``axis``; the one on the box's
+    ``side`` goes (its block keeps the other). Where nothing else lies in its plane the box
+    shrinks; where a cell of another block does, it stays."""
+    grid = np.zeros(SHAPE, np.uint8)
+    low, high = [8, 8, 8], [8, 8, 8]
+    high[axis] += 1
+    grid[tuple(low)] = grid[tuple(high)] = table.id_of("stone")
+    gone = tuple(high if side == "high" else low)
+    if plane == "kept":  # the same plane, another block
+        other = list(gone)
+        other[(axis + 1) % 3] -= 6
+        grid[tuple(other)] = table.id_of("sand")
+    renderer = TraversalRenderer()
+    camera = cameras(Intrinsics(24, 18, 60.0))[0]
+    renderer.render(VoxelScene(grid, ORIGIN, VOXEL, table.colors, 1), camera)
+    grid[gone] = 0
+    frame = renderer.render(VoxelScene(grid, ORIGIN, VOXEL, table.colors, 2), camera)
+    field, box, sums = _derived_anew(grid)
+    kept = renderer._batch
+    assert np.array_equal(kept._boxes[0], box), f"the box {kept._boxes[0]}, derived {box}"
+    assert np.array_equal(kept._coarse[0], field) and np.array_equal(kept._sums[0], sums)
+    assert_same(fresh_frame(grid, table, camera), frame.rgb, frame.depth, frame.labels, "after")
 
 
 @pytest.mark.parametrize("threads, parallel_loop", [(1, False), (2, False), (2, True)],

@@ -13,18 +13,11 @@ import pytest
 
 from cellworld_ros.render import traversal
 from cellworld_ros.render.camera import Intrinsics, Pose
-from cellworld_ros.render.traversal import (COARSE_SHIFT, MAX_SKIP, BatchRenderer,
-                                            _skip_field, _summed_volume, skip_distances)
+from cellworld_ros.render.traversal import (COARSE_SHIFT, MAX_SKIP, BatchRenderer, _summed_volume,
+                                            skip_distances)
+from worlds import skip_data
 
 VOXEL = 0.1
-
-
-def derive(grid):
-    block = 1 << COARSE_SHIFT
-    field = np.empty(tuple(-(-n // block) for n in grid.shape), np.uint8)
-    box = np.full(6, -7, np.int64)
-    _skip_field(grid, COARSE_SHIFT, field, box)
-    return field, box
 
 
 def _name(grid) -> str:
@@ -47,7 +40,7 @@ def grids():
 
 @pytest.mark.parametrize("grid", grids(), ids=_name)
 def test_the_box_is_the_box_of_the_cells_holding_matter(grid):
-    _, box = derive(grid)
+    _, box = skip_data(grid)
     cells = np.argwhere(grid != 0)
     if cells.size == 0:
         assert (box == 0).all()
@@ -56,7 +49,7 @@ def test_the_box_is_the_box_of_the_cells_holding_matter(grid):
 
 
 def test_an_empty_grid_has_an_empty_box_and_every_block_far():
-    field, box = derive(np.zeros((9, 8, 7), np.uint8))
+    field, box = skip_data(np.zeros((9, 8, 7), np.uint8))
     assert (box == 0).all() and (field == MAX_SKIP + 1).all()
 
 
