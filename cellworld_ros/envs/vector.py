@@ -73,6 +73,20 @@ def _book_step(active, actions, scores, task_success, previous, success, steps, 
     return anything
 
 
+@jit
+def _info_masks(carried, ints, carrying, tooled) -> None:
+    """What the infos of a step say per element and per world, in one pass: ``carrying[e]``,
+    whether any world's agent carries element e (``carried`` B x size), and ``tooled[b]``,
+    whether world b's agent dug or placed yet (``ints`` its rows). (Two NumPy reductions over
+    these small arrays took a vector's step 14 us.)"""
+    carrying[:] = False
+    for b in range(carried.shape[0]):
+        tooled[b] = ints[b, 0, agent_kernel.TOOL] != agent_kernel.TOOL_NONE
+        for e in range(carried.shape[1]):
+            if carried[b, e] != 0:
+                carrying[e] = True
+
+
 class CellworldVectorEnv(VectorEnv):
     """``num_envs`` worlds of :attr:`env_class`; keyword arguments as the single env's (one
     agent per world)."""
@@ -114,6 +128,9 @@ class CellworldVectorEnv(VectorEnv):
         self._tool_known = np.zeros(num_envs, np.bool_)
         self._tool_moved = np.zeros(num_envs, np.bool_)
         self._everywhere = np.ones(num_envs, np.bool_)
+        # _info_masks': which elements any agent carries, which worlds' agents used a tool
+        self._carrying = np.zeros(first.table.size, np.bool_)
+        self._tooled = np.zeros(num_envs, np.bool_)
         self._names = {**first.table.names}
         self._renderer: BatchRenderer | None = None  # made with the first camera observation
         self._started = False
@@ -276,8 +293,9 @@ class CellworldVectorEnv(VectorEnv):
         ``key``), built from the arrays once for the batch."""
         every = self._everywhere
         carried = self.batch.carried[:, 0]
+        _info_masks(carried, self.batch.ints, self._carrying, self._tooled)
         per_element: dict[str, np.ndarray] = {}
-        present = np.flatnonzero(carried.any(axis=0))
+        present = np.flatnonzero(self._carrying)
         if present.size:
             # the elements carried anywhere, as rows of one copy (a few NumPy calls, not a
             # few per element)
@@ -291,9 +309,8 @@ class CellworldVectorEnv(VectorEnv):
                  "score": self._scores.copy(), "_score": every.copy(),
                  "step": self._steps.copy(), "_step": every.copy(),
                  "carried": per_element, "_carried": every.copy()}
-        told = self.batch.ints[:, 0, agent_kernel.TOOL] != agent_kernel.TOOL_NONE
-        if told.any():
-            infos["tool"], infos["_tool"] = self._tool_text.copy(), told
+        if self._tooled.any():
+            infos["tool"], infos["_tool"] = self._tool_text.copy(), self._tooled.copy()
         return infos
 
 
