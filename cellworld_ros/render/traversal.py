@@ -695,6 +695,42 @@ def _patch(grid, flat, copy, changed, count, shift, field, box, sums, moves, acc
 #: What :func:`_prepare` is told about a world: its derived data hold (the caller knows the
 #: grid is the one they were derived from), compare the grid with the copy kept, or derive anew.
 KEEP, COMPARE, DERIVE = 0, 1, 2
+#: What :func:`_fold` makes of a COMPARE whose grid changed in a few cells, for
+#: :func:`_prepare`: the changes are folded in (FOLDED), or all but the skip field and the box,
+#: which are to be derived anew (FOLDED_FIELD).
+FOLDED, FOLDED_FIELD = 3, 4
+
+
+@jit
+def _fold(grids, flat, copies, coarse, shift, boxes, sums, check, known, first, stride) -> None:
+    """Resolve each COMPARE of ``check`` where the data are held (``known[b]``), in place,
+    for :func:`_prepare`: KEEP where the grid equals ``copies[b]``, the grid the data were
+    derived from; FOLDED or FOLDED_FIELD where at most ``PATCH_MAX_CELLS`` cells changed,
+    folded in (:func:`_patch`); else DERIVE. Worlds ``first``, ``first + stride``, ... only.
+    A kernel of its own: only a renderer of small worlds compares, and a large world's (the
+    node's cameras) never compiles it."""
+    cells = flat.shape[1]
+    spots = np.empty(PATCH_MAX_CELLS, np.int64)  # the cells found changed
+    moves = np.empty((PATCH_MAX_CELLS, 4), np.int64)  # and _patch's scratch
+    acc = np.zeros((sums.shape[2], sums.shape[3]), np.int32)
+    for b in range(first, grids.shape[0], stride):
+        if check[b] != COMPARE or not known[b]:
+            continue
+        diff = 0  # one pass, no early exit: it vectorises
+        for n in range(cells):
+            diff |= flat[b, n] ^ copies[b, n]
+        if diff == 0:
+            check[b] = KEEP
+            continue
+        # a few cells (a body's step) are folded in where they lie; more, derived anew
+        count = _changed_cells(flat[b], copies[b], spots)
+        if count > spots.size:
+            check[b] = DERIVE
+        elif _patch(grids[b], flat[b], copies[b], spots, count, shift, coarse[b], boxes[b],
+                    sums[b], moves, acc):
+            check[b] = FOLDED
+        else:
+            check[b] = FOLDED_FIELD
 
 
 @jit
@@ -702,44 +738,33 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
              compare, cams, rots, seen_cams, seen_rots, fresh, todo, first, stride) -> None:
     """Bring each world's derived data (skip field, box of matter, summed-volume table where
     ``sums`` holds one per world, shadow bytes) up to date with its grid, as ``check[b]`` says
-    (KEEP, COMPARE, DERIVE; COMPARE becomes DERIVE without ``compare`` or where ``known[b]`` is
-    false: nothing is held); ``copies[b]``
+    (KEEP, COMPARE, DERIVE, or what :func:`_fold` made of a COMPARE; COMPARE becomes DERIVE
+    without ``compare`` or where ``known[b]`` is false: nothing is held); ``copies[b]``
     (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
     in order; ``shadows`` are flat too). ``changed[b]``: they changed. ``todo[b]``:
     the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
     ``rots[b]``) other than the one seen last (``seen_cams[b]``, ``seen_rots[b]``, then set to
-    it). A COMPARE that finds at most ``PATCH_MAX_CELLS`` cells changed folds them in
-    (:func:`_patch`) rather than deriving anew. Worlds ``first``, ``first + stride``, ... only
-    (:func:`_prepare_on_loop`'s shares).
+    it). Worlds ``first``, ``first + stride``, ... only (:func:`_prepare_on_loop`'s shares).
     One serial function of plain loops: for a small world this takes microseconds (the few
-    NumPy calls it replaces cost as much)."""
+    NumPy calls it replaces cost as much), and every helper would add to the renderer's cold
+    compile."""
     cells = flat.shape[1]
-    spots = np.empty(PATCH_MAX_CELLS, np.int64)  # the cells a COMPARE found changed
-    moves = np.empty((PATCH_MAX_CELLS, 4), np.int64)  # and _patch's scratch
-    acc = np.zeros((sums.shape[2], sums.shape[3]), np.int32)
     for b in range(first, grids.shape[0], stride):
         how = check[b]
         if (how == COMPARE and not compare) or not known[b]:
             how = DERIVE
         known[b] = True
         derive = how == DERIVE
-        patched = field_holds = False
         if how == COMPARE:
             diff = 0  # one pass, no early exit: it vectorises
             for n in range(cells):
                 diff |= flat[b, n] ^ copies[b, n]
             if diff != 0:
                 derive = True
-                # a few cells (a body's step) are folded in where they lie; more, derived anew
-                count = _changed_cells(flat[b], copies[b], spots)
-                patched = count <= spots.size
-                if patched:
-                    field_holds = _patch(grids[b], flat[b], copies[b], spots, count, shift,
-                                         coarse[b], boxes[b], sums[b], moves, acc)
-                else:
-                    for n in range(cells):
-                        copies[b, n] = flat[b, n]
-        changed[b] = derive
+                for n in range(cells):
+                    copies[b, n] = flat[b, n]
+        folded = how == FOLDED or how == FOLDED_FIELD
+        changed[b] = derive or folded
         moved = False
         for a in range(3):
             moved |= seen_cams[b, a] != cams[b, a]
@@ -747,17 +772,17 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
             for c in range(3):
                 moved |= seen_rots[b, a, c] != rots[b, a, c]
                 seen_rots[b, a, c] = rots[b, a, c]
-        todo[b] = fresh or derive or moved
-        if not derive:
+        todo[b] = fresh or changed[b] or moved
+        if not changed[b]:
             continue
         if how == DERIVE and compare:
             for n in range(cells):  # the grid they now come from, for the next COMPARE
                 copies[b, n] = flat[b, n]
         for n in range(shadows.shape[1]):
             shadows[b, n] = 0
-        if not field_holds:
+        if how != FOLDED:
             _skip_field(grids[b], shift, coarse[b], boxes[b])
-        if not patched and sums.shape[1] > 1:
+        if derive and sums.shape[1] > 1:
             _summed_volume(grids[b], sums[b])
 
 
@@ -765,9 +790,12 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
 def _prepare_on_loop(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed,
                      known, compare, cams, rots, seen_cams, seen_rots, fresh, todo,
                      shares) -> None:
-    """:func:`_prepare` on ``shares`` threads of numba's parallel loop, each world on one (the
-    loop of :func:`_render_on_loop`'s callers: a vector's worlds)."""
+    """:func:`_fold` (for ``compare``) and :func:`_prepare` on ``shares`` threads of numba's
+    parallel loop, each world on one (the loop of :func:`_render_on_loop`'s callers: a
+    vector's worlds)."""
     for share in prange(shares):
+        if compare:
+            _fold(grids, flat, copies, coarse, shift, boxes, sums, check, known, share, shares)
         _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, changed,
                  known, compare, cams, rots, seen_cams, seen_rots, fresh, todo, share, shares)
 
@@ -829,7 +857,7 @@ class BatchRenderer:
         self._changed = np.zeros(count, np.bool_)
         self._known = np.zeros(count, np.bool_)  # derived data (and a copy) are held
         self._todo = np.zeros(count, np.bool_)  # the frames to draw
-        self._compare_all = np.full(count, COMPARE, np.int8)  # check=None's (read only)
+        self._checks = np.zeros(count, np.int8)  # _prepare's check, as _fold resolves it
         self._only_world, self._no_world = np.zeros(1, np.int64), np.zeros(0, np.int64)
         self._frames = None  # (rgb, depth, labels) of the last frames, where kept
         self._seen = None  # what they were rendered with: intrinsics, colours
@@ -888,8 +916,9 @@ class BatchRenderer:
         count = grids.shape[0]
         if self._shape != grids.shape:
             self._allocate(grids.shape)
-        if check is None:
-            check = self._compare_all
+        # what _fold resolves a COMPARE to is written into the renderer's own copy
+        checks = self._checks
+        checks[:] = COMPARE if check is None else check
         k = intrinsics
         # the last frames are kept (small worlds): a world whose grid and camera did not
         # change keeps its own, unless the frame's size or the colours changed (the colours
@@ -910,13 +939,16 @@ class BatchRenderer:
         todo = self._todo
         flat = grids.reshape(count, -1)  # a view of a C-contiguous grid
         args = (grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes, self._sums,
-                self._flat_shadows, check, self._changed, self._known,
+                self._flat_shadows, checks, self._changed, self._known,
                 self._compare, cams, rots, self._seen_cams, self._seen_rots, fresh, todo)
         # on numba's thread count of the calling thread, as a parallel kernel would be
         available = threads()
         if self.parallel_loop and min(available, count) > 1:
             _prepare_on_loop(*args, min(available, count))
         else:
+            if self._compare:
+                _fold(grids, flat, self._copies, self._coarse, COARSE_SHIFT, self._boxes,
+                      self._sums, checks, self._known, 0, 1)
             _prepare(*args, 0, 1)
         if self._compare:
             out = self._frames
