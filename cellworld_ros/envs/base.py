@@ -438,9 +438,12 @@ class CellworldEnv(gymnasium.Env):
         points lies from ``closest`` to ``farthest``."""
         z = terrain.FLOOR
         (x0, y0), x1, y1 = lo, hi[0] + 1, hi[1] + 1
-        if x0 < 0 or y0 < 0 or x1 > grid.shape[0] or y1 > grid.shape[1] \
-                or not 1 <= z < grid.shape[2] - 1:
+        if x0 < 0 or y0 < 0 or x1 > grid.shape[0] or y1 > grid.shape[1]:
             msg = f"{self.task}: start columns {lo} to {hi} reach outside the world"
+            raise ValueError(msg)
+        if grid.shape[2] < z + 2:
+            msg = (f"{self.task}: a world {grid.shape[2]} cells deep has no room for a body on "
+                   f"its ground (z = {z}, two cells)")
             raise ValueError(msg)
         if near:
             nearest = np.ascontiguousarray(functools.reduce(

@@ -20,8 +20,8 @@ grid did not change (a task world's step often changes nothing) keeps them too, 
 last frame where the camera did not move either. Where a few cells changed (a body's step
 changes two to four), they are folded into what is kept where they lie (``_patch``): the
 summed-volume table gains the counts' deltas slab by slab, the box grows, a block that gains
-matter has its distances carried on; only a block that empties or a side of the box that
-loses its last matter has the distances and the box derived anew. Everything kept is what the
+matter has its distances carried on; only a block that empties, a side of the box that
+loses its last matter or a world that held none has the distances and the box derived anew. Everything kept is what the
 same grid would give again (integers all), so a frame is bit for bit the frame of a renderer
 that keeps nothing.
 :class:`BatchRenderer` renders B worlds of one shape, one camera each, in one call;
@@ -655,9 +655,10 @@ def _patch(grid, flat, copy, changed, count, shift, field, box, sums, moves, acc
     ``copy``, the grid the data were derived from) into the summed-volume table ``sums`` and
     into ``copy``, and where they can be, into the skip field ``field`` and the box of matter
     ``box``: all integers, the same as :func:`_summed_volume` and :func:`_skip_field` would
-    derive anew (``moves`` and ``acc``: :func:`_fold_counts`' scratch). Returns whether the field and the box hold: not where a block empties (its
-    distances grow) or a side of the box loses its last matter (the box shrinks), nor for a
-    world that held no matter; the caller then derives those two anew."""
+    derive anew (``moves`` and ``acc``: :func:`_fold_counts`' scratch). Returns whether the
+    field and the box hold: not where a block empties (its distances grow) or a side of the
+    box loses its last matter (the box shrinks), nor for a world that held no matter; the
+    caller then derives those two anew."""
     nx, ny, nz = grid.shape
     holds = box[3] > box[0]
     for n in range(count):
@@ -707,8 +708,9 @@ def _fold(grids, flat, copies, coarse, shift, boxes, sums, check, known, first, 
     for :func:`_prepare`: KEEP where the grid equals ``copies[b]``, the grid the data were
     derived from; FOLDED or FOLDED_FIELD where at most ``PATCH_MAX_CELLS`` cells changed,
     folded in (:func:`_patch`); else DERIVE. Worlds ``first``, ``first + stride``, ... only.
-    A kernel of its own: only a renderer of small worlds compares, and a large world's (the
-    node's cameras) never compiles it."""
+    A kernel of its own: only a renderer of small worlds compares, and one that renders on
+    its own threads (the node's cameras, the library's) never compiles it unless it does;
+    :func:`_prepare_on_loop` (a vector's) always does."""
     cells = flat.shape[1]
     spots = np.empty(PATCH_MAX_CELLS, np.int64)  # the cells found changed
     moves = np.empty((PATCH_MAX_CELLS, 4), np.int64)  # and _patch's scratch
@@ -874,7 +876,7 @@ class BatchRenderer:
             if self._rows.size != bands:
                 self._rows = spread_rows(bands)
             order = self._rows
-            # by broadcasting (np.tile and np.stack took a vector's step 30 us, its worlds to
+            # by broadcasting (np.tile and np.stack took a vector's step 36 us, its worlds to
             # draw changing from step to step)
             jobs = np.empty((worlds.size, order.size, 2), np.int64)
             jobs[:, :, 0] = worlds[:, None]

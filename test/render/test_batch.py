@@ -13,8 +13,8 @@ from cellworld_ros.render.camera import Camera, Intrinsics, Pose, quaternion_fro
 from cellworld_ros.render.mount import (_LEVEL_OPTICAL, base_link, default_offset, mounted_pose,
                                         mounted_poses)
 from cellworld_ros.render.scene import VoxelScene
-from cellworld_ros.render.traversal import (BatchRenderer, TraversalRenderer, _summed_volume,
-                                            cameras_in_cells)
+from cellworld_ros.render.traversal import (FOLDED, FOLDED_FIELD, BatchRenderer,
+                                            TraversalRenderer, _summed_volume, cameras_in_cells)
 from worlds import make_sim, random_grid, skip_data
 
 ORIGIN, VOXEL = (0.5, -1.0, 0.25), 0.1
@@ -171,27 +171,35 @@ def _edits(rng, grid, table):
         yield n
 
 
-@pytest.mark.parametrize("start", ["sandbox", "empty", "sparse"])
-def test_data_kept_through_small_edits_are_the_data_derived_anew(table, start):
+@pytest.mark.parametrize("start, shape", [("sandbox", SHAPE), ("empty", SHAPE), ("sparse", SHAPE),
+                                          ("sparse", (19, 13, 11)), ("empty", (19, 13, 11))])
+def test_data_kept_through_small_edits_are_the_data_derived_anew(table, start, shape):
     """A renderer that compares a small world's grid with the one it derived from folds a few
     changed cells into what it keeps (the box of matter, the blocks' distances, the
     summed-volume table) rather than deriving them anew: after every edit they must be what
-    deriving gives, and so must the frames."""
+    deriving gives, and so must the frames; and most edits are folded (a renderer that
+    derived everything anew would pass the rest). A second shape cuts blocks at its sides and
+    holds a number of cells that is not a multiple of 8."""
     rng = np.random.default_rng(32)
-    grid = {"sandbox": sandbox(table), "empty": np.zeros(SHAPE, np.uint8),
-            "sparse": random_grid(SHAPE, table, 0.01, 5)}[start]
+    grid = {"sandbox": sandbox(table), "empty": np.zeros(shape, np.uint8),
+            "sparse": random_grid(shape, table, 0.01, 5)}[start]
     renderer = TraversalRenderer()
     cams = cameras(Intrinsics(24, 18, 60.0))
+    resolved = []
     for n in _edits(rng, grid, table):
         camera = cams[n % 2]
         frame = renderer.render(VoxelScene(grid, ORIGIN, VOXEL, table.colors, n), camera)
         kept = renderer._batch
+        resolved.append(int(kept._checks[0]))
         field, box, sums = _derived_anew(grid)
         assert np.array_equal(kept._coarse[0], field), f"edit {n}: the blocks' distances"
         assert np.array_equal(kept._boxes[0], box), f"edit {n}: the box {kept._boxes[0]} != {box}"
         assert np.array_equal(kept._sums[0], sums), f"edit {n}: the summed-volume table"
         want = fresh_frame(grid, table, camera)
         assert_same(want, frame.rgb, frame.depth, frame.labels, f"edit {n}")
+    folded = sum(code in (FOLDED, FOLDED_FIELD) for code in resolved)
+    assert folded >= len(resolved) // 2, f"{folded} of {len(resolved)} edits folded in"
+    assert FOLDED in resolved and FOLDED_FIELD in resolved
 
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
