@@ -113,7 +113,6 @@ class CellworldVectorEnv(VectorEnv):
         self.batch = Batch(num_envs, first.world_shape, first.table, agents=1)
         self._obs = create_empty_array(self.single_observation_space, num_envs)
         self._camera = CAMERA_OBSERVATIONS & set(first.observations)
-        self._wanted = tuple(key in self._camera for key in ("rgb", "depth", "labels"))
         # per world: the episode's steps, the last score and success (the single envs' own
         # _steps, _score and _success, written back to them by the envs property)
         self._steps = np.zeros(num_envs, np.int64)
@@ -280,7 +279,7 @@ class CellworldVectorEnv(VectorEnv):
                                    in_cells=True)
         # only the images observed are copied out (16 frames' depth alone are 256 KiB)
         self._renderer.render_cells(self.batch.grids, cams, rots, first.camera,
-                                    first.table.colors, **frames, want=self._wanted)
+                                    first.table.colors, **frames, want=first._camera_wanted)
         if "depth" in obs:  # as observe_camera: no hit (+inf) reads as the farthest depth
             np.minimum(frames["depth"], first._max_depth, out=obs["depth"])
 

@@ -20,10 +20,10 @@ grid did not change (a task world's step often changes nothing) keeps them too, 
 last frame where the camera did not move either. Where a few cells changed (a body's step
 changes two to four), they are folded into what is kept where they lie (``_patch``): the
 summed-volume table gains the counts' deltas slab by slab, the box grows, a block that gains
-matter has its distances carried on; only a block that empties, a side of the box that
-loses its last matter or a world that held none has the distances and the box derived anew. Everything kept is what the
-same grid would give again (integers all), so a frame is bit for bit the frame of a renderer
-that keeps nothing.
+matter has its distances carried on; only a block that empties, a side of the box that loses
+its last matter or a world that held none has the distances and the box derived anew.
+Everything kept is what the same grid would give again (integers all), so a frame is bit for
+bit the frame of a renderer that keeps nothing.
 :class:`BatchRenderer` renders B worlds of one shape, one camera each, in one call;
 :class:`TraversalRenderer` is the batch of one.
 
@@ -708,8 +708,8 @@ def _fold(grids, flat, copies, coarse, shift, boxes, sums, check, known, first, 
     for :func:`_prepare`: KEEP where the grid equals ``copies[b]``, the grid the data were
     derived from; FOLDED or FOLDED_FIELD where at most ``PATCH_MAX_CELLS`` cells changed,
     folded in (:func:`_patch`); else DERIVE. Worlds ``first``, ``first + stride``, ... only.
-    A kernel of its own: only a renderer of small worlds compares, and one that renders on
-    its own threads (the node's cameras, the library's) never compiles it unless it does;
+    A kernel of its own: only a renderer of small worlds compares and calls it, so one of
+    large worlds on its own threads (the node's cameras, the library's) never compiles it;
     :func:`_prepare_on_loop` (a vector's) always does."""
     cells = flat.shape[1]
     spots = np.empty(PATCH_MAX_CELLS, np.int64)  # the cells found changed
@@ -740,10 +740,11 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
              compare, cams, rots, seen_cams, seen_rots, fresh, todo, first, stride) -> None:
     """Bring each world's derived data (skip field, box of matter, summed-volume table where
     ``sums`` holds one per world, shadow bytes) up to date with its grid, as ``check[b]`` says
-    (KEEP, COMPARE, DERIVE, or what :func:`_fold` made of a COMPARE; COMPARE becomes DERIVE
-    without ``compare`` or where ``known[b]`` is false: nothing is held); ``copies[b]``
-    (COMPARE only) is the grid they were derived from, flat like ``flat[b]`` (the grid's cells
-    in order; ``shadows`` are flat too). ``changed[b]``: they changed. ``todo[b]``:
+    (KEEP, DERIVE, or what :func:`_fold` made of a COMPARE, which runs first where there is
+    ``compare``; a COMPARE left, without ``compare`` or where ``known[b]`` is false, nothing
+    being held, is a DERIVE); ``copies[b]`` (with ``compare``) is the grid they were derived
+    from, flat like ``flat[b]`` (the grid's cells in order; ``shadows`` are flat too).
+    ``changed[b]``: they changed. ``todo[b]``:
     the frame is to be drawn, because of ``fresh``, a change or a camera (``cams[b]``,
     ``rots[b]``) other than the one seen last (``seen_cams[b]``, ``seen_rots[b]``, then set to
     it). Worlds ``first``, ``first + stride``, ... only (:func:`_prepare_on_loop`'s shares).
@@ -753,20 +754,11 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
     cells = flat.shape[1]
     for b in range(first, grids.shape[0], stride):
         how = check[b]
-        if (how == COMPARE and not compare) or not known[b]:
+        if how == COMPARE or not known[b]:
             how = DERIVE
         known[b] = True
         derive = how == DERIVE
-        if how == COMPARE:
-            diff = 0  # one pass, no early exit: it vectorises
-            for n in range(cells):
-                diff |= flat[b, n] ^ copies[b, n]
-            if diff != 0:
-                derive = True
-                for n in range(cells):
-                    copies[b, n] = flat[b, n]
-        folded = how == FOLDED or how == FOLDED_FIELD
-        changed[b] = derive or folded
+        changed[b] = derive or how == FOLDED or how == FOLDED_FIELD
         moved = False
         for a in range(3):
             moved |= seen_cams[b, a] != cams[b, a]
@@ -777,7 +769,7 @@ def _prepare(grids, flat, copies, coarse, shift, boxes, sums, shadows, check, ch
         todo[b] = fresh or changed[b] or moved
         if not changed[b]:
             continue
-        if how == DERIVE and compare:
+        if derive and compare:
             for n in range(cells):  # the grid they now come from, for the next COMPARE
                 copies[b, n] = flat[b, n]
         for n in range(shadows.shape[1]):
